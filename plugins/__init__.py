@@ -1,0 +1,1 @@
+"""Built-in Ariadne plugins, each registered through the ``ariadne`` entry-point group."""

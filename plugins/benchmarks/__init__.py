@@ -1,0 +1,1 @@
+"""Built-in benchmarks run by ``ariadne bench NAME``."""

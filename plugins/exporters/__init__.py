@@ -1,0 +1,1 @@
+"""Layer V exporter plugins: gnuplot, SVG/PNG floor plans, VRML97."""

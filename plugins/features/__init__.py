@@ -1,0 +1,1 @@
+"""Layer II feature extractor plugins: ROCO and a line-extraction peer."""

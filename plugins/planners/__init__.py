@@ -1,0 +1,1 @@
+"""Layer IV planner plugins: job schedulers, route planners, local planner."""

@@ -1,0 +1,1 @@
+"""Layer I sensor plugins: SICK LMS serial driver, simulated laser, log replay."""
