@@ -1,0 +1,34 @@
+# The two commands of the README: `make demo` runs the main job, `make test` runs the tests.
+# Both create .venv with python3 and install Ariadne into it on first use.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-stamp
+OUT ?= out
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/ariadne building check buildings/robobench
+	$(BIN)/ariadne building show buildings/robobench
+	@for fmt in gnuplot svg png vrml; do \
+		$(BIN)/ariadne building export buildings/robobench --format $$fmt -o $(OUT)/robobench/$$fmt || exit $$?; \
+	done
+	@echo "exports written to $(OUT)/robobench/"
+
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	@for name in $$($(BIN)/ariadne bench | cut -f1); do $(BIN)/ariadne bench $$name || exit $$?; done
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .hypothesis

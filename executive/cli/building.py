@@ -1,0 +1,78 @@
+"""``ariadne building``: check, summarise and export spatial databases."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from executive.errors import UserError
+from executive.pluginmanager import load_catalog
+from executive.spatialdb import building_summary, load_building
+
+app = typer.Typer(help="Check, summarise and export buildings (spatial databases).", no_args_is_help=True)
+
+PathArg = Annotated[Path, typer.Argument(help="A building folder or its .sdb file.")]
+
+
+@app.command()
+def check(path: PathArg) -> None:
+    """Parse and validate a building; print every problem as FILE:LINE: message."""
+    building = load_building(path, check=True)
+    summary = building_summary(building)
+    typer.echo(
+        f"{building.source}: ok ({summary['levels']} levels, {summary['corridors']} corridors, "
+        f"{summary['rooms']} rooms, {summary['automatic_doors']} automatic doors)"
+    )
+
+
+@app.command()
+def show(
+    path: PathArg,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Summarise a building: levels, corridors, offices, doors, elevators, persons, area."""
+    summary = building_summary(load_building(path, check=True))
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
+        return
+    console = Console()
+    table = Table("what", "count", title=f"building {summary['name']}")
+    for key, value in summary.items():
+        if key in {"name", "per_level"}:
+            continue
+        table.add_row(key, f"{value:,.1f}" if isinstance(value, float) else str(value))
+    console.print(table)
+    levels = Table("level", "z (m)", "corridors", "offices", "automatic doors", title="per level")
+    for level in summary.get("per_level", []):
+        levels.add_row(
+            str(level["level"]),
+            f"{level['z_m']:.2f}",
+            str(level["corridors"]),
+            str(level["offices"]),
+            str(level["automatic_doors"]),
+        )
+    console.print(levels)
+
+
+@app.command("export")
+def export_(
+    path: PathArg,
+    fmt: Annotated[
+        str, typer.Option("--format", "-f", help="Exporter name: gnuplot, svg, png, vrml, ...")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder (created).")],
+) -> None:
+    """Export a building with an exporter plugin into the folder OUT."""
+    registry = load_catalog().registry("exporter")
+    if fmt not in registry:
+        raise UserError(f"unknown export format {fmt!r}; known: {', '.join(registry.names())}")
+    building = load_building(path, check=True)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: exists and is not a folder")
+    for written in registry.get(fmt)().export(building, out):
+        typer.echo(str(written))

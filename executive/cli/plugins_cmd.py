@@ -1,0 +1,26 @@
+"""``ariadne plugins``: list every installed plugin class."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from executive.pluginmanager import load_catalog
+
+
+def plugins(
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list.")] = False,
+) -> None:
+    """List every plugin: layer, kind, name, distribution, module."""
+    entries = [entry.as_json() for entry in load_catalog().entries()]
+    if as_json:
+        typer.echo(json.dumps(entries, indent=2))
+        return
+    table = Table("layer", "kind", "name", "distribution", "module", title="Ariadne plugins")
+    for entry in entries:
+        table.add_row(*(entry[k] for k in ("layer", "kind", "name", "distribution", "module")))
+    Console().print(table)
