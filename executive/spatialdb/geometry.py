@@ -10,7 +10,10 @@ opening. A corridor end is closed by an END_WALL unless a branch point lies at t
 (within 0.3 m along and inside the corridor's width); then only the part beside the linked
 corridor's width stays closed. Optical lines (46) are floor markings (kind LINE, height 0)
 at right angles to their wall, running ``|depth|`` into the corridor: not obstacles — use
-:meth:`FloorGeometry.obstacles`. Office and manual doors are segments in their closed state.
+:meth:`FloorGeometry.obstacles`. Office doors and elevator doors lie in their wall; passage
+doors of the corridor itself (12 manual, 13 fire, 15 sliding) are a leaf across the corridor
+at the element's centre, the element's wall span being the frame. Doors are segments in
+their closed state; a consumer opens one by masking its ``door_numbers`` entry.
 No code ever appears here.
 """
 
@@ -176,7 +179,16 @@ def _corridor_segments(building: Building, c: Corridor, out: _Collector) -> None
                 out.add((mid, wall_l, mid, reach), kind, 0.0, 0.0, e.colour, -1)
                 continue
             face_l = sign * (half + e.depth_m)
-            out.add((a0, face_l, a1, face_l), kind, height, e.local_height_m, e.colour, door)
+            if e.is_passage_door:
+                # A door of the corridor itself (fire door, sliding door) closes the corridor:
+                # its leaf spans it at the element's centre; the element's span on the wall
+                # is the frame.
+                mid = e.centre_m
+                out.add((mid, -half, mid, half), kind, height, e.local_height_m, e.colour, door)
+                out.add((a0, face_l, a1, face_l), SegmentKind.WALL, height, e.local_height_m,
+                        e.colour, -1)
+            else:
+                out.add((a0, face_l, a1, face_l), kind, height, e.local_height_m, e.colour, door)
             if e.depth_m:
                 side_kind = SegmentKind.WALL if 11 <= e.type <= 15 else kind
                 for a in (a0, a1):
