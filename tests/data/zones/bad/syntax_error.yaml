@@ -1,0 +1,4 @@
+# error: 4:21: invalid YAML: mapping values are not allowed here
+zones:
+  - name: a
+    type: protection: x

@@ -1,0 +1,3 @@
+# error: 3:5: a zone must be a mapping
+zones:
+  - just a string
