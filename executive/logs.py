@@ -11,6 +11,7 @@ import json
 import logging
 import sys
 from pathlib import Path
+from collections.abc import MutableMapping
 from typing import Any, TextIO
 
 import structlog
@@ -21,11 +22,11 @@ _json_file: TextIO | None = None
 class _Tee:
     """Renders each event to the console and, when configured, as a JSON line to a file."""
 
-    def __init__(self, console: structlog.types.Processor, stream: TextIO) -> None:
+    def __init__(self, console: Any, stream: TextIO) -> None:
         self._console = console
         self._stream = stream
 
-    def __call__(self, logger: Any, method_name: str, event_dict: dict[str, Any]) -> str:
+    def __call__(self, logger: Any, method_name: str, event_dict: MutableMapping[str, Any]) -> Any:
         if _json_file is not None:
             _json_file.write(json.dumps(event_dict, default=str, ensure_ascii=False) + "\n")
             _json_file.flush()

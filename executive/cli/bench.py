@@ -35,11 +35,11 @@ def bench(
         bool, typer.Option("--quick", help="A small smoke run; figures are not the reported ones.")
     ] = False,
 ) -> None:
-    """Run benchmark NAME and print its figures (``--json``: bench, figures, machine)."""
+    """Run benchmark NAME and print its figures (--json: bench, figures, machine)."""
     registry = load_catalog().registry("benchmark")
     if name is None:
         for entry in registry.entries():
-            typer.echo(f"{entry.name}\t{entry.cls.describe()}")
+            typer.echo(f"{entry.name}\t{entry.cls.describe()}")  # type: ignore[attr-defined]
         return
     if name not in registry:
         raise UserError(f"unknown benchmark {name!r}; known: {', '.join(registry.names())}")

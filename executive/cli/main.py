@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 
 from executive import __version__
-from executive.cli import bench, building, plugins_cmd
+from executive.cli import bench, building, plugins_cmd, scan_features, scans
 from executive.errors import AriadneError, ConfigError, ConfigErrors
 from executive.logs import close_logging, configure_logging
 
@@ -26,6 +26,8 @@ app = typer.Typer(
     add_completion=False,
 )
 app.add_typer(building.app, name="building")
+scan_features.register(scans.app)
+app.add_typer(scans.app, name="scans")
 app.command("plugins")(plugins_cmd.plugins)
 app.command("bench")(bench.bench)
 

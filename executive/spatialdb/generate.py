@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import random
+from typing import Any
 from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
@@ -171,7 +172,7 @@ def generate_building(
 
     budget = [wall_elements // len(slots) + (1 if i < wall_elements % len(slots) else 0)
               for i in range(len(slots))]
-    drafts: dict[int, dict] = {}
+    drafts: dict[int, dict[str, Any]] = {}
     links: dict[tuple[int, int], tuple[int, int]] = {}
 
     def link(a: tuple[int, int], b: tuple[int, int]) -> None:
@@ -182,7 +183,7 @@ def generate_building(
         level, kind, row, col = slot
         z = level * LEVEL_HEIGHT_CM
         if kind == "seg":
-            origin = (col * length_cm, row * spacing, z)
+            origin: tuple[float, float, float] = (col * length_cm, row * spacing, z)
             points = [(0, 0, 0), (length_cm, 0, 0), (length_cm / 2, w / 2, 0),
                       (length_cm / 2, -w / 2, 0)]
             drafts[number] = {"origin": origin, "angle": 0, "points": points, "slot": slot}
@@ -285,8 +286,8 @@ def generate_building(
             codes=tuple(codes),
         ))
     for number, col, stops in elevators:
-        seg = drafts[stops[0]]
-        x, y, _ = seg["origin"]
+        bottom = drafts[stops[0]]
+        x, y, _ = bottom["origin"]
         ex, ey = x + 155, y - w / 2  # the elevator door's centre on the right wall
         built.append(Corridor(
             number=number,

@@ -119,7 +119,7 @@ class Topology:
 
         edges: list[Edge] = []
         for c in building.corridors:
-            ids = corridor_nodes.get(c.number)
+            ids = corridor_nodes.get(c.number) or []
             if not ids or building.corridor(c.number) is not c:
                 continue
             if c.is_elevator:
