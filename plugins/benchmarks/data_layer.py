@@ -8,7 +8,9 @@ Figures (``ariadne bench data-layer``):
   array;
 - ``sick_decode_telegrams_per_s``: :func:`plugins.sensors.sick_lms.decode_telegrams` plus
   :func:`~plugins.sensors.sick_lms.decode_measurement` on full 361-value 0xB0 telegrams
-  framed with :func:`~plugins.sensors.sick_lms.encode_telegram`, one telegram per call.
+  framed with :func:`~plugins.sensors.sick_lms.encode_telegram`, one telegram per call;
+- ``sim_laser_scans_per_s``: the simulated laser raycasting 361 beams (1 cm noise) at poses
+  along the corridors of the shipped robobench building, level 0.
 
 The scans are a synthetic 2-5 m wide corridor with a person-sized blob appearing at varying
 distances, so free, warning and protection verdicts all occur. Each figure is the best of
@@ -121,6 +123,13 @@ class DataLayerBenchmark(Benchmark):
             return telegram_n
 
         figures["sick_decode_telegrams_per_s"] = _best_rate(decode)
+
+        from plugins.sensors.simulated_laser import benchmark_scans_per_s
+
+        sim_n = 200 if quick else 4_000
+        figures["sim_laser_scans_per_s"] = max(
+            benchmark_scans_per_s(scans=sim_n) for _ in range(1 if quick else 3)
+        )
         return figures
 
 

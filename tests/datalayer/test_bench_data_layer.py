@@ -8,7 +8,7 @@ from executive.pluginmanager import load_catalog
 from plugins.benchmarks.data_layer import DataLayerBenchmark, benchmark_zones, corridor_ranges
 
 KEYS = {"data_layer_scans_per_s", "data_layer_batch_scans_per_s",
-        "sick_decode_telegrams_per_s"}
+        "sick_decode_telegrams_per_s", "sim_laser_scans_per_s"}
 
 
 def test_quick_run_reports_the_contract_keys() -> None:
