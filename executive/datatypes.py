@@ -396,7 +396,11 @@ class Action:
 
     def public(self) -> dict[str, Any]:
         """The action as a JSON-ready dict, without the code."""
-        out: dict[str, Any] = {"corridor": self.corridor, "at_m": self.at_m, "action": str(self.kind)}
+        out: dict[str, Any] = {
+            "corridor": self.corridor,
+            "at_m": self.at_m,
+            "action": str(self.kind),
+        }
         if self.until_m is not None:
             out["until_m"] = self.until_m
         if self.target is not None:
@@ -406,8 +410,32 @@ class Action:
 
 
 @dataclass(frozen=True)
+class RouteLeg:
+    """One corridor of a route: driven from ``from_m`` to ``to_m`` along ``corridor``.
+
+    For an elevator ride ``from_m``/``to_m`` are 0 and ``floor``/``to_floor`` are the
+    levels of the stops left and reached (``from_stop``/``to_stop`` their branch indices);
+    ``exit_branch`` is the branch point the leg leaves by (``None`` at the goal).
+    """
+
+    corridor: int
+    from_m: float
+    to_m: float
+    floor: int
+    to_floor: int | None = None
+    from_stop: int | None = None
+    to_stop: int | None = None
+    exit_branch: int | None = None
+    entry_branch: int | None = None
+
+
+@dataclass(frozen=True)
 class Route:
-    """A route over the corridor graph, possibly across floors."""
+    """A route over the corridor graph, possibly across floors.
+
+    ``legs`` (one per corridor driven or ridden) and ``advice`` (the fuzzy state variables
+    along the way, filled by the local planner) are optional additions for layer IV.
+    """
 
     corridors: tuple[int, ...]
     floors: tuple[int, ...]
@@ -416,6 +444,8 @@ class Route:
     length_m: float = 0.0
     estimated_s: float = 0.0
     actions: tuple[Action, ...] = ()
+    legs: tuple[RouteLeg, ...] = ()
+    advice: tuple[FuzzyStateVariable, ...] = ()
 
 
 class Advice(enum.StrEnum):
@@ -437,6 +467,8 @@ class FuzzyStateVariable:
     advice: Advice
     strength: float
     at_m: float | None = None
+    corridor: int | None = None
+    until_m: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.strength <= 1.0:

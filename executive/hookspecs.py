@@ -32,8 +32,8 @@ import pluggy
 
 if TYPE_CHECKING:
     from executive.interfaces import (
-        Benchmark,
         BehaviourType,
+        Benchmark,
         Device,
         Drive,
         Exporter,

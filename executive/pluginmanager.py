@@ -41,7 +41,9 @@ class PluginKind:
 
 KINDS: tuple[PluginKind, ...] = (
     PluginKind("sensor", "register_sensors", interfaces.Sensor, "I"),
-    PluginKind("feature_extractor", "register_feature_extractors", interfaces.FeatureExtractor, "II"),
+    PluginKind(
+        "feature_extractor", "register_feature_extractors", interfaces.FeatureExtractor, "II"
+    ),
     PluginKind("matcher", "register_matchers", interfaces.Matcher, "III"),
     PluginKind("job_scheduler", "register_job_schedulers", interfaces.JobScheduler, "IV"),
     PluginKind("route_planner", "register_route_planners", interfaces.RoutePlanner, "IV"),
@@ -50,7 +52,9 @@ KINDS: tuple[PluginKind, ...] = (
     PluginKind("behaviour", "register_behaviours", interfaces.BehaviourType, "executive"),
     PluginKind("drive", "register_drives", interfaces.Drive, "executive"),
     PluginKind("device", "register_devices", interfaces.Device, "executive"),
-    PluginKind("world_component", "register_world_components", interfaces.WorldComponent, "simulation"),
+    PluginKind(
+        "world_component", "register_world_components", interfaces.WorldComponent, "simulation"
+    ),
     PluginKind("benchmark", "register_benchmarks", interfaces.Benchmark, "tools"),
 )
 KINDS_BY_NAME = {k.kind: k for k in KINDS}
@@ -204,7 +208,9 @@ def build_plugin_manager(
     return manager, distributions
 
 
-def _register(manager: pluggy.PluginManager, plugin: ModuleType | Any, name: str, dist: str) -> None:
+def _register(
+    manager: pluggy.PluginManager, plugin: ModuleType | Any, name: str, dist: str
+) -> None:
     try:
         manager.register(plugin, name=name)
     except pluggy.PluginValidationError as exc:

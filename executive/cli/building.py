@@ -14,7 +14,9 @@ from executive.errors import UserError
 from executive.pluginmanager import load_catalog
 from executive.spatialdb import building_summary, load_building
 
-app = typer.Typer(help="Check, summarise and export buildings (spatial databases).", no_args_is_help=True)
+app = typer.Typer(
+    help="Check, summarise and export buildings (spatial databases).", no_args_is_help=True
+)
 
 PathArg = Annotated[Path, typer.Argument(help="A building folder or its .sdb file.")]
 

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import math
 import random
-from typing import Any
 from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from executive.datatypes import Secret
 from executive.spatialdb.model import (

@@ -50,7 +50,11 @@ ROOM_COLOURS = {
     "other": "#eeeeee",
 }
 
-MARKER_STYLE = {"delivery": ("#2ca02c", "v"), "pickup": ("#1f77b4", "^"), "incident": ("#d62728", "X")}
+MARKER_STYLE = {
+    "delivery": ("#2ca02c", "v"),
+    "pickup": ("#1f77b4", "^"),
+    "incident": ("#d62728", "X"),
+}
 
 
 def draw_floor(
@@ -67,11 +71,14 @@ def draw_floor(
     if geometry.office_polygons:
         colours = [ROOM_COLOURS.get(u, "#eeeeee") for u in geometry.office_usages]
         ax.add_collection(
-            PolyCollection(geometry.office_polygons, facecolors=colours, edgecolors="#9a9a9a",
-                           linewidths=0.4)
+            PolyCollection(
+                geometry.office_polygons, facecolors=colours, edgecolors="#9a9a9a", linewidths=0.4
+            )
         )
         for designator, usage, polygon in zip(
-            geometry.office_designators, geometry.office_usages, geometry.office_polygons,
+            geometry.office_designators,
+            geometry.office_usages,
+            geometry.office_polygons,
             strict=True,
         ):
             cx, cy = polygon.mean(axis=0)
@@ -89,27 +96,55 @@ def draw_floor(
         if mask.any():
             lines = geometry.segments[mask].reshape(-1, 2, 2)
             style = "dashed" if kind == SegmentKind.LINE else "solid"
-            ax.add_collection(LineCollection(lines, colors=colour, linewidths=width, linestyles=style))
+            ax.add_collection(
+                LineCollection(lines, colors=colour, linewidths=width, linestyles=style)
+            )
     automatic = np.isin(geometry.kinds, [SegmentKind.AUTOMATIC_DOOR, SegmentKind.ELEVATOR_DOOR])
     for (x0, y0, x1, y1), number in zip(
         geometry.segments[automatic], geometry.door_numbers[automatic], strict=True
     ):
         if number >= 0:
-            ax.text((x0 + x1) / 2, (y0 + y1) / 2, f"D{number}", fontsize=5, color="#b00000",
-                    ha="center", va="bottom")
+            ax.text(
+                (x0 + x1) / 2,
+                (y0 + y1) / 2,
+                f"D{number}",
+                fontsize=5,
+                color="#b00000",
+                ha="center",
+                va="bottom",
+            )
     for number, (x, y) in zip(geometry.corridor_numbers, geometry.label_points, strict=True):
-        ax.text(x, y, str(number), ha="center", va="center", fontsize=8, color="#1f4e9c",
-                fontweight="bold")
+        ax.text(
+            x,
+            y,
+            str(number),
+            ha="center",
+            va="center",
+            fontsize=8,
+            color="#1f4e9c",
+            fontweight="bold",
+        )
     if len(geometry.chargers):
-        ax.plot(geometry.chargers[:, 0], geometry.chargers[:, 1], "s", color="#2ca02c",
-                markersize=5, label="charger")
+        ax.plot(
+            geometry.chargers[:, 0],
+            geometry.chargers[:, 1],
+            "s",
+            color="#2ca02c",
+            markersize=5,
+            label="charger",
+        )
     for label, path in paths_on_level(overlays, geometry.level).items():
         ax.plot(path[:, 0], path[:, 1], linewidth=1.2, label=label)
     for marker in markers_on_level(overlays, geometry.level):
         colour, symbol = MARKER_STYLE.get(str(marker.get("kind")), ("#000000", "o"))
         ax.plot(marker["x_m"], marker["y_m"], symbol, color=colour, markersize=5)
-        ax.annotate(str(marker.get("label", "")), (marker["x_m"], marker["y_m"]), fontsize=4.5,
-                    xytext=(3, 3), textcoords="offset points")
+        ax.annotate(
+            str(marker.get("label", "")),
+            (marker["x_m"], marker["y_m"]),
+            fontsize=4.5,
+            xytext=(3, 3),
+            textcoords="offset points",
+        )
     xmin, ymin, xmax, ymax = geometry.bounds
     margin = 2.0
     ax.set_xlim(xmin - margin, xmax + margin)

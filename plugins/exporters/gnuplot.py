@@ -29,8 +29,12 @@ GROUPS: tuple[tuple[str, tuple[SegmentKind, ...], str], ...] = (
     ("elevator doors", (SegmentKind.ELEVATOR_DOOR,), "lc rgb '#9467bd' lw 3"),
     (
         "fixtures",
-        (SegmentKind.PROTRUSION, SegmentKind.FIRE_EXTINGUISHER, SegmentKind.DOOR_SIGN,
-         SegmentKind.CHARGER),
+        (
+            SegmentKind.PROTRUSION,
+            SegmentKind.FIRE_EXTINGUISHER,
+            SegmentKind.DOOR_SIGN,
+            SegmentKind.CHARGER,
+        ),
         "lc rgb '#ff7f0e' lw 2",
     ),
     ("optical lines", (SegmentKind.LINE,), "lc rgb '#2ca02c' lw 1 dt 2"),
@@ -77,16 +81,22 @@ class GnuplotExporter(Exporter):
                     blocks.append((title, _segment_block(segments), style))
             if geometry.corridor_outlines:
                 blocks.append(
-                    ("corridors", _polygon_block(geometry.corridor_outlines), "lc rgb '#bbbbbb' lw 1")
+                    (
+                        "corridors",
+                        _polygon_block(geometry.corridor_outlines),
+                        "lc rgb '#bbbbbb' lw 1",
+                    )
                 )
             if geometry.office_polygons:
                 blocks.append(
-                    ("rooms", _polygon_block(geometry.office_polygons), "lc rgb '#7f7f7f' lw 1 dt 3")
+                    (
+                        "rooms",
+                        _polygon_block(geometry.office_polygons),
+                        "lc rgb '#7f7f7f' lw 1 dt 3",
+                    )
                 )
             for label, path in paths_on_level(overlays, level).items():
-                text = "".join(
-                    "\n" if np.isnan(x) else f"{x:.3f} {y:.3f}\n" for x, y in path
-                )
+                text = "".join("\n" if np.isnan(x) else f"{x:.3f} {y:.3f}\n" for x, y in path)
                 blocks.append((f"path {label}", text + "\n", "lw 2"))
             data = out_dir / f"{stem}-level{level}.dat"
             data.write_text(
@@ -102,11 +112,14 @@ class GnuplotExporter(Exporter):
                 geometry.office_designators, geometry.office_polygons, strict=True
             ):
                 cx, cy = polygon.mean(axis=0)
-                labels.append(f'set label "{_quote(designator)}" at {cx:.2f},{cy:.2f} center font ",6"')
+                labels.append(
+                    f'set label "{_quote(designator)}" at {cx:.2f},{cy:.2f} center font ",6"'
+                )
             for marker in markers_on_level(overlays, level):
                 labels.append(
                     f'set label "{_quote(str(marker.get("label", "")))}" at '
-                    f'{marker["x_m"]:.2f},{marker["y_m"]:.2f} point pt 7 ps 1 offset 0.5,0.5 font ",7"'
+                    f'{marker["x_m"]:.2f},{marker["y_m"]:.2f} '
+                    'point pt 7 ps 1 offset 0.5,0.5 font ",7"'
                 )
             plots = [
                 f"'{data.name}' index {i} with lines {style} title '{title}'"

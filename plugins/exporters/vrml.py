@@ -47,8 +47,17 @@ def _rgb(hex_colour: str) -> str:
     return " ".join(f"{((value >> s) & 0xFF) / 255:.3f}" for s in (16, 8, 0))
 
 
-def _box(x0: float, y0: float, x1: float, y1: float, bottom: float, height: float,
-         thickness: float, colour: str, transparency: float = 0.0) -> str:
+def _box(
+    x0: float,
+    y0: float,
+    x1: float,
+    y1: float,
+    bottom: float,
+    height: float,
+    thickness: float,
+    colour: str,
+    transparency: float = 0.0,
+) -> str:
     length = math.hypot(x1 - x0, y1 - y0)
     if length < 1e-6 or height <= 0:
         return ""
@@ -88,8 +97,17 @@ def _level_nodes(geometry: FloorGeometry) -> str:
         colour = KIND_COLOURS.get(kind, geometry.colours[i])
         transparency = 0.6 if kind == SegmentKind.GLASS else 0.0
         parts.append(
-            _box(x0, y0, x1, y1, z + float(geometry.bottoms_m[i]), float(geometry.heights_m[i]),
-                 THICKNESS_M.get(kind, DEFAULT_THICKNESS_M), colour, transparency)
+            _box(
+                x0,
+                y0,
+                x1,
+                y1,
+                z + float(geometry.bottoms_m[i]),
+                float(geometry.heights_m[i]),
+                THICKNESS_M.get(kind, DEFAULT_THICKNESS_M),
+                colour,
+                transparency,
+            )
         )
     return "".join(parts)
 
@@ -110,7 +128,7 @@ class VrmlExporter(Exporter):
         parts = [
             "#VRML V2.0 utf8\n",
             f'WorldInfo {{ title "{stem}" info [ "Ariadne export; metres; y up" ] }}\n',
-            "NavigationInfo { type [ \"EXAMINE\", \"ANY\" ] }\n",
+            'NavigationInfo { type [ "EXAMINE", "ANY" ] }\n',
         ]
         geometries = [floor_geometry(building, lvl) for lvl in range(len(building.levels))]
         for geometry in geometries:
@@ -119,8 +137,11 @@ class VrmlExporter(Exporter):
         for geometry in geometries:
             paths = paths_on_level(overlays, geometry.level)
             for index, (label, path) in enumerate(paths.items()):
-                parts.append(self._path(label, path, geometry.z_m + 0.1,
-                                        PATH_COLOURS[index % len(PATH_COLOURS)]))
+                parts.append(
+                    self._path(
+                        label, path, geometry.z_m + 0.1, PATH_COLOURS[index % len(PATH_COLOURS)]
+                    )
+                )
         target = out_dir / f"{stem}.wrl"
         target.write_text("".join(parts), encoding="utf-8")
         return [target]
@@ -129,8 +150,9 @@ class VrmlExporter(Exporter):
     def _elevators(building: Building, geometries: list[FloorGeometry]) -> str:
         spans: dict[int, tuple[np.ndarray, float, float]] = {}
         for geometry in geometries:
-            for number, cabin in zip(geometry.elevator_numbers, geometry.elevator_cabins,
-                                     strict=True):
+            for number, cabin in zip(
+                geometry.elevator_numbers, geometry.elevator_cabins, strict=True
+            ):
                 corridor = building.corridor(number)
                 top = geometry.z_m + corridor.height_m
                 if number in spans:
@@ -156,9 +178,7 @@ class VrmlExporter(Exporter):
     @staticmethod
     def _path(label: str, path: np.ndarray, height: float, colour: str) -> str:
         points = [(x, y) for x, y in path]
-        coords = ", ".join(
-            f"{x:.3f} {height:.3f} {-y:.3f}" for x, y in points if not math.isnan(x)
-        )
+        coords = ", ".join(f"{x:.3f} {height:.3f} {-y:.3f}" for x, y in points if not math.isnan(x))
         index: list[str] = []
         i = 0
         for x, _ in points:

@@ -54,11 +54,7 @@ def test_no_code_in_any_text_export(exports, codes, fmt) -> None:
 
 def test_svg_has_corridor_numbers_and_rooms_as_text(exports, robobench) -> None:
     tree = ET.parse(exports["svg"][0])
-    texts = {
-        "".join(node.itertext()).strip()
-        for node in tree.iter()
-        if node.tag.endswith("text")
-    }
+    texts = {"".join(node.itertext()).strip() for node in tree.iter() if node.tag.endswith("text")}
     level0 = [c for c in robobench.corridors if not c.is_elevator and robobench.level_of(c) == 0]
     assert {str(c.number) for c in level0} <= texts
     offices = {o.designator for c in level0 for o in c.offices}
@@ -93,7 +89,9 @@ def test_overlay_paths_are_drawn(robobench, tmp_path) -> None:
     path = [(0, 0.0, -2.0), (0, 0.0, -8.0), (1, 0.0, -8.0), (0, 0.0, -12.0)]
     overlays = {
         "paths": {"robot-1": path},
-        "markers": [{"level": 0, "x_m": 0.0, "y_m": -8.0, "label": "delivered", "kind": "delivery"}],
+        "markers": [
+            {"level": 0, "x_m": 0.0, "y_m": -8.0, "label": "delivered", "kind": "delivery"}
+        ],
     }
     vrml = registry.get("vrml")().export(robobench, tmp_path / "v", overlays=overlays)[0]
     assert "# path robot-1" in vrml.read_text(encoding="utf-8")
@@ -103,15 +101,17 @@ def test_overlay_paths_are_drawn(robobench, tmp_path) -> None:
 
 
 def test_export_cli_lists_written_files(tmp_path) -> None:
-    result = run_ariadne("building", "export", str(BUILDINGS / "tiny"), "--format", "svg",
-                         "-o", str(tmp_path))
+    result = run_ariadne(
+        "building", "export", str(BUILDINGS / "tiny"), "--format", "svg", "-o", str(tmp_path)
+    )
     assert result.returncode == 0, result.stderr
     written = result.stdout.split()
     assert written and all(p.endswith(".svg") for p in written)
 
 
 def test_export_unknown_format_is_a_user_error(tmp_path) -> None:
-    result = run_ariadne("building", "export", str(BUILDINGS / "tiny"), "--format", "dxf",
-                         "-o", str(tmp_path))
+    result = run_ariadne(
+        "building", "export", str(BUILDINGS / "tiny"), "--format", "dxf", "-o", str(tmp_path)
+    )
     assert result.returncode == 2
     assert "unknown export format 'dxf'" in result.stderr and "svg" in result.stderr

@@ -8,7 +8,15 @@ import pytest
 
 from tests.conftest import BUILDINGS, DATA, run_ariadne
 
-CONTRACT_INTS = ("levels", "corridors", "offices", "doors", "automatic_doors", "elevators", "persons")
+CONTRACT_INTS = (
+    "levels",
+    "corridors",
+    "offices",
+    "doors",
+    "automatic_doors",
+    "elevators",
+    "persons",
+)
 
 
 def test_show_json_reports_the_papers_robobench() -> None:
