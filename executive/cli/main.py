@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 
 from executive import __version__
-from executive.cli import bench, building, plugins_cmd, scan_features, scans
+from executive.cli import bench, building, plan, plugins_cmd, scan_features, scans
 from executive.errors import AriadneError, ConfigError, ConfigErrors
 from executive.logs import close_logging, configure_logging
 
@@ -25,7 +25,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
+building.app.command("route")(plan.route_command)
 app.add_typer(building.app, name="building")
+app.add_typer(plan.app, name="plan")
 scan_features.register(scans.app)
 app.add_typer(scans.app, name="scans")
 app.command("plugins")(plugins_cmd.plugins)

@@ -1,0 +1,163 @@
+"""The ``planners`` benchmark: layer IV dispatch and route figures.
+
+Figures (``ariadne bench planners --json``):
+
+- ``shortest_remain_1k_s``, ``shortest_remain_10k_s``, ``shortest_remain_100k_s``: time of
+  one shortest-remain schedule (non-preemptive) of 1k / 10k / 100k generated robobench jobs
+  over 10 robots (the jobs spread over as many working days as keep the fleet busy but
+  not swamped), the travel table prepared beforehand (``prepare_table_s``);
+- ``route_10k_corridors_ms``: median time-weighted route query between random offices of a
+  generated 10,000-corridor, 3-level building (landmarks precomputed once:
+  ``route_10k_prepare_s``; breadth-first: ``route_10k_corridors_bfs_ms``);
+- ``route_robobench_ms``: the same on robobench (``route_robobench_bfs_ms``);
+- ``sr_vs_ortools_travel_ratio`` and ``sr_vs_ortools_compute_ratio``: summed travel time
+  (over the instances where OR-Tools served every job) and compute time of shortest-remain
+  (the default, non-preemptive) over OR-Tools (hard windows, ``ORTOOLS_LIMIT_S`` per
+  instance) on generated robobench instances of 20-200 jobs with 3 robots;
+  ``ortools_unassigned`` counts the jobs OR-Tools dropped. The per-instance table (with
+  the preemptive variant too) goes to stderr.
+"""
+
+from __future__ import annotations
+
+import random
+import statistics
+import sys
+import time
+from typing import Any, ClassVar
+
+from executive.hookspecs import hookimpl
+from executive.interfaces import Benchmark
+from executive.jobs import PlanningContext, default_robots
+from executive.spatialdb import Topology, generate_building, load_building
+from executive.traveltime import TravelGraph
+from plugins.planners.graph_route import BreadthFirstRoutePlanner, TimeWeightedRoutePlanner
+from plugins.planners.lilim import generate_jobs
+from plugins.planners.shortest_remain import ShortestRemainScheduler
+
+ORTOOLS_LIMIT_S = 10.0
+SIZES = (20, 50, 100, 200)
+_ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+
+
+def _robobench() -> Any:
+    return load_building(_ROOT / "buildings" / "robobench", check=False)
+
+
+def _route_ms(planner: Any, topology: Topology, pairs: list[Any]) -> float:
+    times = []
+    for s, g in pairs:
+        t0 = time.perf_counter()
+        planner.plan(topology, s, g)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) * 1000.0
+
+
+def _pairs(building: Any, count: int, seed: int) -> list[Any]:
+    rng = random.Random(seed)
+    rooms = sorted(building.offices_by_designator)
+    return [(building.find_place(rng.choice(rooms)), building.find_place(rng.choice(rooms)))
+            for _ in range(count)]
+
+
+class PlannersBenchmark(Benchmark):
+    """Shortest-remain scaling, route query times, shortest-remain vs OR-Tools."""
+
+    name: ClassVar[str] = "planners"
+
+    def run(self, *, quick: bool = False) -> dict[str, float]:
+        """Measure; print the comparison table to stderr; return the figures."""
+        figures: dict[str, float] = {}
+        building = _robobench()
+        t0 = time.perf_counter()
+        context = PlanningContext(building, TravelGraph(Topology.from_building(building)))
+        sizes = {"1k": 1000, "10k": 10000, "100k": 100000}
+        if quick:
+            sizes = {"1k": 200, "10k": 500, "100k": 1000}
+        first = True
+        for key, n in sizes.items():
+            # One 9-hour working day per 1,000 jobs keeps 10 robots busy, not swamped.
+            days = max(1.0, n / 1000.0)
+            jobs = generate_jobs(building, count=n, seed=7, day_end_s=8 * 3600 + days * 32400)
+            problem = context.problem(jobs, default_robots(10))
+            if first:
+                figures["prepare_table_s"] = round(time.perf_counter() - t0, 4)
+                first = False
+            schedule = ShortestRemainScheduler().solve(problem)
+            figures[f"shortest_remain_{key}_s"] = round(schedule.compute_s, 4)
+            figures[f"shortest_remain_{key}_late_share"] = round(len(schedule.late) / n, 4)
+
+        corridors = 1000 if quick else 10000
+        big = generate_building(corridors=corridors, wall_elements=8 * corridors, levels=3)
+        topology = Topology.from_building(big)
+        timed = TimeWeightedRoutePlanner()
+        t0 = time.perf_counter()
+        timed.graph(topology)
+        figures["route_10k_prepare_s"] = round(time.perf_counter() - t0, 3)
+        pairs = _pairs(big, 50 if quick else 200, seed=3)
+        figures["route_10k_corridors_ms"] = round(_route_ms(timed, topology, pairs), 4)
+        figures["route_10k_corridors_bfs_ms"] = round(
+            _route_ms(BreadthFirstRoutePlanner(), topology, pairs[:50]), 4)
+        topo_rb = context.graph.topology
+        pairs_rb = _pairs(building, 200 if quick else 2000, seed=4)
+        tw = TimeWeightedRoutePlanner()
+        tw.graph(topo_rb)
+        figures["route_robobench_ms"] = round(_route_ms(tw, topo_rb, pairs_rb), 4)
+        bfs = BreadthFirstRoutePlanner()
+        bfs.graph(topo_rb)
+        figures["route_robobench_bfs_ms"] = round(_route_ms(bfs, topo_rb, pairs_rb), 4)
+
+        figures.update(self._compare(context, quick=quick))
+        return figures
+
+    def _compare(self, context: PlanningContext, *, quick: bool) -> dict[str, float]:
+        try:
+            from plugins.planners.ortools_scheduler import OrToolsScheduler, _import_ortools
+
+            _import_ortools()
+        except Exception as error:  # noqa: BLE001 - reported, the other figures stand
+            print(f"planners: OR-Tools comparison skipped: {error}", file=sys.stderr)
+            return {}
+        limit = 1.0 if quick else ORTOOLS_LIMIT_S
+        sizes = (20, 50) if quick else SIZES
+        rows = []
+        totals = {"sr_travel": 0.0, "or_travel": 0.0, "sr_compute": 0.0, "or_compute": 0.0}
+        for n in sizes:
+            jobs = generate_jobs(context.building, count=n, seed=100 + n)
+            problem = context.problem(jobs, default_robots(3))
+            sr = ShortestRemainScheduler(preemptive=True, lookahead_s=3600.0).solve(problem)
+            srn = ShortestRemainScheduler().solve(problem)
+            ort = OrToolsScheduler(time_limit_s=limit).solve(problem)
+            rows.append((n, sr, srn, ort))
+            totals["sr_compute"] += srn.compute_s
+            totals["or_compute"] += ort.compute_s
+            if not ort.unassigned:  # travel compares only where OR-Tools served every job
+                totals["sr_travel"] += srn.travel_s
+                totals["or_travel"] += ort.travel_s
+        lines = ["planners: shortest-remain (SR, preemptive; SRn non-preemptive) vs OR-Tools "
+                 f"(hard windows, {limit:g} s limit), robobench, 3 robots",
+                 f"{'jobs':>5} | {'in windows SR/SRn/OR':>21} | {'lateness s SR/SRn/OR':>22} | "
+                 f"{'travel s SR/SRn/OR':>22} | {'unassigned SR/OR':>16} | "
+                 f"{'compute s SR/OR':>18}"]
+        for n, sr, srn, ort in rows:
+            lines.append(
+                f"{n:>5} | {sr.within_windows:>6}/{srn.within_windows:>6}/{ort.within_windows:>6}"
+                f"  | {sr.lateness_s:>7.0f}/{srn.lateness_s:>6.0f}/{ort.lateness_s:>7.0f} | "
+                f"{sr.travel_s:>7.0f}/{srn.travel_s:>6.0f}/{ort.travel_s:>7.0f} | "
+                f"{len(sr.unassigned):>7}/{len(ort.unassigned):>8} | "
+                f"{sr.compute_s:>8.4f}/{ort.compute_s:>8.2f}")
+        print("\n".join(lines), file=sys.stderr)
+        out = {
+            "sr_vs_ortools_travel_ratio": round(totals["sr_travel"] / totals["or_travel"], 4)
+            if totals["or_travel"] else float("nan"),
+            "sr_vs_ortools_compute_ratio": round(totals["sr_compute"] / totals["or_compute"], 6)
+            if totals["or_compute"] else float("nan"),
+            "ortools_unassigned": float(sum(len(r[3].unassigned) for r in rows)),
+        }
+        return out
+
+
+@hookimpl
+def register_benchmarks() -> list[type[Benchmark]]:
+    """The planners benchmark."""
+    return [PlannersBenchmark]

@@ -1,0 +1,570 @@
+"""``shortest-remain``: the paper's O(n log n) approximation of the PDPTW over several robots.
+
+n = 2 x jobs events (a pickup and a delivery each). Jobs enter, in order of their pickup
+window (a sorted release list, O(n log n)), per-place heaps ordered by delivery deadline;
+robots wait in a heap ordered by the time they are free. The robot free first decides its
+next stop: among the head job of every pickup place (one vectorised step over the places,
+a building constant) and, when it carries items, their deliveries, it takes the one with
+the *shortest remain*: the time until that job would be finished (drive, wait for the
+window, hand over), plus a penalty for lateness, a bonus for priority and urgency. Each
+decision costs O(log n) heap work, so the whole schedule is O(n log n).
+
+- *Non-preemptive*: a robot delivers the job it carries before it picks up the next.
+- *Preemptive* (``preemptive=True``): a robot carrying items may interrupt them for a new
+  job whose remain is shorter (up to ``slots`` items and ``capacity_kg``), weighing the
+  lateness that detour causes to what it carries.
+
+Availability: a robot takes no stop its battery forecast (to the stop, on to the delivery,
+then to the charger, above ``reserve``) does not allow; then it drives to the charger,
+hands over what it cannot finish there and charges. Planned unavailable periods are
+respected; faults are noticed at the next stop, where the robot hands its items over
+(custody moves to the place) and the others continue them. :meth:`replan` re-plans for a
+robot that becomes unavailable. Every assignment can explain itself: the cost terms of the
+chosen robot and of the next best.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+import numpy as np
+import structlog
+
+from executive.datatypes import Job
+from executive.hookspecs import hookimpl
+from executive.interfaces import JobScheduler
+from executive.jobs import (
+    Custody,
+    DispatchProblem,
+    RobotSpec,
+    Schedule,
+    Stop,
+    as_problem,
+    format_time,
+    schedule_from_stops,
+)
+
+log = structlog.get_logger()
+INF = math.inf
+
+
+@dataclass
+class _Robot:
+    index: int
+    spec: RobotSpec
+    t: float
+    pos: int
+    battery: float
+    onboard: list[int] = field(default_factory=list)
+    load_kg: float = 0.0
+    stops: list[Stop] = field(default_factory=list)
+    travel_s: float = 0.0
+    periods: list[tuple[float, float, str]] = field(default_factory=list)
+    faults: list[tuple[float, float, str]] = field(default_factory=list)
+    dead: bool = False
+
+
+class ShortestRemainScheduler(JobScheduler):
+    """The paper's "shortest remain" dispatcher: O(n log n), preemptive or not."""
+
+    name: ClassVar[str] = "shortest-remain"
+
+    def __init__(
+        self,
+        *,
+        preemptive: bool = False,
+        explain: bool = False,
+        lateness_weight: float = 10.0,
+        priority_s: float = 300.0,
+        urgency_s: float = 600.0,
+        lookahead_s: float | None = None,
+        wait_weight: float = 0.1,
+    ) -> None:
+        self.preemptive = preemptive
+        self.explain = explain
+        self.lateness_weight = lateness_weight
+        self.priority_s = priority_s
+        self.urgency_s = urgency_s
+        self.lookahead_s = lookahead_s
+        self.wait_weight = wait_weight
+
+    # ------------------------------------------------------------------ API
+
+    def schedule(
+        self, jobs: Sequence[Job], robots: Sequence[RobotSpec], *, context: Any
+    ) -> Schedule:
+        """Schedule ``jobs`` on ``robots``; ``context`` is a PlanningContext or a
+        DispatchProblem (see :func:`executive.jobs.as_problem`)."""
+        return self.solve(as_problem(jobs, robots, context))
+
+    def replan(
+        self,
+        problem: DispatchProblem,
+        *,
+        robot: str,
+        at_s: float,
+        until_s: float = INF,
+        reason: str = "fault",
+    ) -> Schedule:
+        """Re-plan after ``robot`` becomes unavailable at ``at_s`` (until ``until_s``).
+
+        Everything before ``at_s`` stays as planned; the robot hands what it carries over
+        at its next stop and its remaining jobs go to the others.
+        """
+        names = [r.name for r in problem.robots]
+        if robot not in names:
+            raise KeyError(f"no robot {robot!r}; robots: {', '.join(names)}")
+        robots = [replace(r, faults=r.faults + ((at_s, until_s, reason),))
+                  if r.name == robot else r for r in problem.robots]
+        return self.solve(replace(problem, robots=robots))
+
+    def solve(self, problem: DispatchProblem) -> Schedule:
+        """Schedule a prepared problem."""
+        started = time.perf_counter()
+        run = _Run(self, problem)
+        run.execute()
+        compute = time.perf_counter() - started
+        schedule = schedule_from_stops(
+            problem,
+            {r.spec.name: r.stops for r in run.robots},
+            scheduler=self.name,
+            travel_s=sum(r.travel_s for r in run.robots),
+            compute_s=compute,
+            unassigned=run.leftover(),
+            explain=run.explanations if self.explain else None,
+            custody=run.custody,
+        )
+        log.info("jobs_scheduled", layer="IV", scheduler=self.name, jobs=problem.submitted,
+                 assigned=len(schedule.assigned_ids()), unassigned=len(schedule.unassigned),
+                 late=len(schedule.late), compute_s=round(compute, 4))
+        return schedule
+
+
+class _Run:
+    """One scheduling run (the state of the event loop)."""
+
+    def __init__(self, sr: ShortestRemainScheduler, problem: DispatchProblem) -> None:
+        self.sr = sr
+        self.problem = problem
+        table = problem.table
+        self.T = table.travel_s
+        self.E = table.elevator_s
+        self.D = table.door_s
+        self.labels = table.labels
+        self.s = problem.service_s
+        jobs = problem.jobs
+        n = len(jobs)
+        self.n = n
+        self.ids = [j.id for j in jobs]
+        self.pw0 = np.array([j.pickup_window_s[0] for j in jobs], dtype=float)
+        self.pw1 = np.array([j.pickup_window_s[1] for j in jobs], dtype=float)
+        self.dw0 = np.array([j.delivery_window_s[0] for j in jobs], dtype=float)
+        self.dw1 = np.array([j.delivery_window_s[1] for j in jobs], dtype=float)
+        self.prio = np.array([j.priority for j in jobs], dtype=float)
+        self.pay = np.array([j.payload_kg for j in jobs], dtype=float)
+        self.pick = problem.pickup.astype(np.int64).copy()
+        self.dele = problem.delivery.astype(np.int64)
+        self.pw0_l = self.pw0.tolist()
+        self.pw1_l = self.pw1.tolist()
+        self.dw0_l = self.dw0.tolist()
+        self.dw1_l = self.dw1.tolist()
+        self.pick_l = self.pick.tolist()
+        self.del_l = self.dele.tolist()
+        self.pay_l = self.pay.tolist()
+        self.order = np.argsort(self.pw0, kind="stable").tolist()
+        self.ptr = 0
+        finite = self.T[np.isfinite(self.T)]
+        span = float(finite.max()) if finite.size else 0.0
+        self.lookahead = sr.lookahead_s if sr.lookahead_s is not None else span + 2 * self.s
+        p = table.size
+        self.P = p
+        self.buckets: list[list[tuple[float, int, int]]] = [[] for _ in range(p)]
+        self.seq = 0
+        # Head job of each pickup place, as arrays over places (inf where no job waits).
+        self.hps = np.full(p, INF)
+        self.hpe = np.full(p, INF)
+        self.hds = np.zeros(p)
+        self.hde = np.full(p, INF)
+        self.hbase = np.zeros(p)
+        self.hch = np.zeros(p)
+        self.hprio = np.zeros(p)
+        self.hpay = np.zeros(p)
+        self.hjob = [-1] * p
+        self.charger = problem.charger
+        self.to_charger = (self.T[:, self.charger] if self.charger >= 0 else np.zeros(p))
+        self.to_charger_l = self.to_charger.tolist()
+        self.robots: list[_Robot] = []
+        for i, spec in enumerate(problem.robots):
+            self.robots.append(_Robot(
+                index=i, spec=spec, t=spec.available_from_s,
+                pos=int(problem.robot_start[i]), battery=spec.battery,
+                periods=sorted(spec.unavailable), faults=sorted(spec.faults)))
+        self.heap: list[tuple[float, int]] = [(r.t, r.index) for r in self.robots]
+        heapq.heapify(self.heap)
+        self.idle: list[int] = []
+        self.holders: dict[int, list[list[Any]]] = {}
+        self.waiting = 0
+        self.max_pay = float(self.pay.max()) if n else 0.0
+        self.explanations: dict[str, dict[str, Any]] = {}
+        self.stranded: dict[int, str] = {}
+        self.cur_pw1 = self.pw1_l[:]  # a hand-over reopens the pickup window
+
+    # ------------------------------------------------------------------ buckets
+
+    def _push_job(self, j: int) -> None:
+        q = self.pick_l[j]
+        key = self.dw1_l[j] - self.sr.priority_s * float(self.prio[j])
+        self.seq += 1
+        heapq.heappush(self.buckets[q], (key, self.seq, j))
+        self.waiting += 1
+        if self.buckets[q][0][2] == j:
+            self._refresh(q)
+        self.stranded.pop(j, None)
+
+    def _refresh(self, q: int) -> None:
+        bucket = self.buckets[q]
+        if not bucket:
+            self.hps[q] = self.hpe[q] = self.hde[q] = INF
+            self.hds[q] = self.hprio[q] = self.hpay[q] = 0.0
+            self.hjob[q] = -1
+            return
+        j = bucket[0][2]
+        d = self.del_l[j]
+        self.hjob[q] = j
+        self.hps[q] = self.pw0_l[j]
+        self.hpe[q] = self.cur_pw1[j]
+        self.hds[q] = self.dw0_l[j]
+        self.hde[q] = self.dw1_l[j]
+        self.hbase[q] = self.s + self.T[q, d]
+        self.hch[q] = self.to_charger_l[d]
+        self.hprio[q] = self.prio[j]
+        self.hpay[q] = self.pay_l[j]
+
+    def _pop_head(self, q: int) -> int:
+        _, _, j = heapq.heappop(self.buckets[q])
+        self.waiting -= 1
+        self._refresh(q)
+        return j
+
+    def _release(self, until: float) -> None:
+        order, pw0 = self.order, self.pw0_l
+        released = False
+        while self.ptr < self.n and pw0[order[self.ptr]] <= until:
+            self._push_job(order[self.ptr])
+            self.ptr += 1
+            released = True
+        if released:
+            self._wake(until - self.lookahead)
+
+    def _wake(self, at: float) -> None:
+        for r in self.idle:
+            robot = self.robots[r]
+            robot.t = max(robot.t, at)
+            heapq.heappush(self.heap, (robot.t, r))
+        self.idle.clear()
+
+    # ------------------------------------------------------------------ custody
+
+    def _hold(self, j: int, holder: str, at: float) -> None:
+        records = self.holders.get(j)
+        if records is None:
+            self.holders[j] = [[holder, at, None]]
+            return
+        records[-1][2] = at
+        records.append([holder, at, None])
+
+    @property
+    def custody(self) -> dict[str, list[Custody]]:
+        """Who held each job's item when."""
+        return {self.ids[j]: [Custody(h, a, u) for h, a, u in records]
+                for j, records in self.holders.items()}
+
+    def _hand_over(self, robot: _Robot, at: float, why: str) -> None:
+        """Leave every item ``robot`` carries at its position for another robot."""
+        place = self.labels[robot.pos]
+        for j in robot.onboard:
+            robot.stops.append(Stop("handover", self.ids[j], place, at, at))
+            self._hold(j, place, at)
+            self.pick_l[j] = robot.pos
+            self.cur_pw1[j] = INF
+            self.pw0_l[j] = at
+            self._push_job(j)
+            self.stranded[j] = (f"job {self.ids[j]}: item left at {place} at {format_time(at)} "
+                                f"by {robot.spec.name} ({why}); no robot continued")
+            log.info("job_handed_over", layer="IV", job=self.ids[j], robot=robot.spec.name,
+                     place=place, reason=why)
+        robot.onboard.clear()
+        robot.load_kg = 0.0
+        if self.idle:
+            self._wake(at)
+
+    # ------------------------------------------------------------------ the loop
+
+    def execute(self) -> None:
+        """Run until every robot is idle with nothing left to release."""
+        with np.errstate(invalid="ignore"):
+            self._loop()
+
+    def _loop(self) -> None:
+        guard = 20 * (self.n + 1) * (len(self.robots) + 1) + 1000
+        while self.heap and guard > 0:
+            guard -= 1
+            t, r = heapq.heappop(self.heap)
+            robot = self.robots[r]
+            if robot.dead or t != robot.t:
+                continue
+            self._release(t + self.lookahead)
+            if self._unavailable(robot):
+                continue
+            if not self._step(robot):
+                if self.ptr < self.n:
+                    robot.t = max(robot.t, self.pw0_l[self.order[self.ptr]] - self.lookahead)
+                    heapq.heappush(self.heap, (robot.t, r))
+                else:
+                    self.idle.append(r)
+                continue
+            heapq.heappush(self.heap, (robot.t, r))
+
+    def leftover(self) -> list[tuple[str, str]]:
+        """Jobs still waiting or stranded at the end, with their reasons."""
+        out: list[tuple[str, str]] = []
+        waiting = {j for bucket in self.buckets for _, _, j in bucket}
+        waiting |= {j for r in self.robots for j in r.onboard}
+        waiting |= set(self.order[self.ptr:])
+        dead = [r.spec.name for r in self.robots if r.dead]
+        for j in sorted(waiting):
+            if j in self.stranded:
+                out.append((self.ids[j], self.stranded[j]))
+            else:
+                extra = f" (out of service: {', '.join(dead)})" if dead else ""
+                out.append((self.ids[j], f"job {self.ids[j]}: no robot available to serve "
+                                         f"it{extra}"))
+        return out
+
+    def _unavailable(self, robot: _Robot) -> bool:
+        """Apply a fault or a planned period due now; True if the robot was rescheduled."""
+        t = robot.t
+        if robot.faults and robot.faults[0][0] <= t:
+            at, until, why = robot.faults.pop(0)
+            if robot.onboard:
+                self._hand_over(robot, t, why)
+            robot.stops.append(Stop("unavailable", None, self.labels[robot.pos], t, until))
+            log.info("robot_unavailable", layer="IV", robot=robot.spec.name, reason=why)
+            return self._resume(robot, until)
+        while robot.periods and robot.periods[0][1] <= t:
+            robot.periods.pop(0)
+        if robot.periods and robot.periods[0][0] <= t:
+            start, until, why = robot.periods.pop(0)
+            charger = self.charger
+            if "charg" in why and charger >= 0 and math.isfinite(self.T[robot.pos, charger]):
+                self._drive(robot, self.charger, "charge", None, t)
+                robot.battery = 1.0
+            if robot.onboard:
+                self._hand_over(robot, robot.t, why)
+            robot.stops.append(Stop("unavailable", None, self.labels[robot.pos], robot.t,
+                                    max(until, robot.t)))
+            return self._resume(robot, max(until, robot.t))
+        return False
+
+    def _resume(self, robot: _Robot, until: float) -> bool:
+        if not math.isfinite(until):
+            robot.dead = True
+            return True
+        robot.t = until
+        heapq.heappush(self.heap, (robot.t, robot.index))
+        return True
+
+    def _drive(self, robot: _Robot, q: int, kind: str, j: int | None, t: float) -> float:
+        """Drive to ``q``; returns the arrival time; books travel and battery."""
+        leg = float(self.T[robot.pos, q])
+        robot.travel_s += leg
+        robot.battery -= robot.spec.drain_per_s * leg
+        arrive = t + leg
+        if kind == "charge":
+            charge = max(0.0, 1.0 - robot.battery) * robot.spec.charge_s
+            robot.stops.append(Stop("charge", None, self.labels[q], arrive, arrive + charge))
+            robot.battery = 1.0
+            arrive += charge
+        robot.pos = q
+        robot.t = arrive
+        return arrive
+
+    def _step(self, robot: _Robot) -> bool:
+        """Decide and commit one stop; False if the robot has nothing to do."""
+        sr, s, spec = self.sr, self.s, robot.spec
+        t, pos = robot.t, robot.pos
+        row = self.T[pos]
+        limit = robot.periods[0][0] if robot.periods else INF
+        drain = spec.drain_per_s
+        use_battery = self.charger >= 0
+        budget = robot.battery - spec.reserve
+        W = sr.lateness_weight
+        best_score, best = INF, None
+        battery_blocked = False
+        for j in robot.onboard:
+            d = self.del_l[j]
+            arrive = max(t + row[d], self.dw0_l[j])
+            dep = arrive + s
+            if dep > limit:
+                continue
+            if use_battery and drain * (row[d] + s + self.to_charger_l[d]) > budget:
+                battery_blocked = True
+                continue
+            late = max(0.0, arrive - self.dw1_l[j])
+            if sr.preemptive:
+                # Remaining driving, waiting at a discount: batching several items pays.
+                wait = arrive - t - row[d]
+                score = row[d] + sr.wait_weight * wait + W * late \
+                    - sr.priority_s * float(self.prio[j]) \
+                    - max(sr.urgency_s - (self.dw1_l[j] - dep), 0.0)
+            else:
+                score = dep - t + W * late - sr.priority_s * float(self.prio[j])
+            if score < best_score:
+                best_score, best = score, ("delivery", j, d, arrive, late)
+        if (not robot.onboard or (sr.preemptive and len(robot.onboard) < spec.slots)) \
+                and self._any_waiting():
+            arrive = np.maximum(t + row, self.hps)
+            fin = np.maximum(arrive + self.hbase, self.hds) + s
+            # fmax: a place with no job waiting gives inf - inf = nan, read as "no lateness";
+            # its score stays inf through ``fin``.
+            late = np.fmax(arrive - self.hpe, 0.0) + np.fmax(fin - s - self.hde, 0.0)
+            if sr.preemptive:
+                score = row + sr.wait_weight * (arrive - t - row) + self.hbase - s \
+                    + W * late - sr.priority_s * self.hprio
+            else:
+                score = (fin - t) + W * late - sr.priority_s * self.hprio \
+                    - np.fmax(sr.urgency_s - (self.hde - fin), 0.0)
+            free = spec.capacity_kg - robot.load_kg
+            if free < self.max_pay:
+                score = np.where(self.hpay > free, INF, score)
+            if limit < INF:
+                score = np.where(fin > limit, INF, score)
+            if use_battery:
+                need = drain * (row + self.hbase + s + self.hch)
+                over = need > budget
+                if over.any():
+                    if np.isfinite(np.where(over, score, INF)).any():
+                        battery_blocked = True
+                    score = np.where(over, INF, score)
+            if robot.onboard:
+                score = score + self._detour_penalty(robot, fin)
+            q = int(np.argmin(score))
+            if score[q] < best_score:
+                best_score = float(score[q])
+                best = ("pickup", self.hjob[q], q, float(arrive[q]),
+                        max(0.0, float(arrive[q]) - float(self.hpe[q])))
+        if best is None:
+            if battery_blocked and self.charger >= 0 and (
+                    robot.pos != self.charger or robot.battery < 1.0 - 1e-9):
+                self._go_charge(robot)
+                return True
+            if robot.onboard and limit < INF:
+                robot.t = max(t, limit)  # wait for the period, then hand over
+                return True
+            if robot.onboard:
+                self._hand_over(robot, t, "cannot deliver")
+            return False
+        kind, j, q, arrive, late = best
+        if kind == "pickup" and sr.explain:
+            self._explain(robot, j, q)
+        leg = float(row[q])
+        robot.travel_s += leg
+        dep = arrive + s
+        robot.battery -= drain * (leg + s)
+        robot.stops.append(Stop(kind, self.ids[j], self.labels[q], arrive, dep, late))
+        robot.pos = q
+        robot.t = dep
+        if kind == "pickup":
+            self._pop_head(q)
+            robot.onboard.append(j)
+            robot.load_kg += self.pay_l[j]
+            self._hold(j, spec.name, arrive)
+        else:
+            robot.onboard.remove(j)
+            robot.load_kg -= self.pay_l[j]
+            self._hold(j, self.labels[q], arrive)
+        return True
+
+    def _any_waiting(self) -> bool:
+        return self.waiting > 0
+
+    def _detour_penalty(self, robot: _Robot, fin: np.ndarray) -> np.ndarray:
+        """Extra lateness a detour for each place's head job causes to what is on board."""
+        W = self.sr.lateness_weight
+        penalty = np.zeros(self.P)
+        heads = np.array([d if j < 0 else self.del_l[j] for d, j in enumerate(self.hjob)])
+        for k in robot.onboard:
+            dk = self.del_l[k]
+            now = max(0.0, robot.t + float(self.T[robot.pos, dk]) - self.dw1_l[k])
+            after = np.maximum(fin + self.T[heads, dk] - self.dw1_l[k], 0.0)
+            penalty += W * np.maximum(after - now, 0.0)
+        return penalty
+
+    def _go_charge(self, robot: _Robot) -> None:
+        t = robot.t
+        if robot.pos != self.charger:
+            leg = float(self.T[robot.pos, self.charger])
+            robot.travel_s += leg
+            robot.battery -= robot.spec.drain_per_s * leg
+            t += leg
+            robot.pos = self.charger
+        if robot.onboard:
+            self._hand_over(robot, t, "battery low")
+        charge = max(0.0, 1.0 - robot.battery) * robot.spec.charge_s
+        robot.stops.append(Stop("charge", None, self.labels[self.charger], t, t + charge))
+        log.info("robot_charging", layer="IV", robot=robot.spec.name, until_s=round(t + charge))
+        robot.battery = 1.0
+        robot.t = t + charge
+
+    # ------------------------------------------------------------------ explain
+
+    def _terms(self, robot: _Robot, j: int, q: int) -> dict[str, Any]:
+        s = self.s
+        d = self.del_l[j]
+        t = robot.t
+        to_pick = float(self.T[robot.pos, q])
+        arrive = max(t + to_pick, self.pw0_l[j])
+        fin = max(arrive + s + float(self.T[q, d]), self.dw0_l[j]) + s
+        late = max(0.0, arrive - self.cur_pw1[j]) + max(0.0, fin - s - self.dw1_l[j])
+        travel = to_pick + float(self.T[q, d])
+        battery = robot.battery - robot.spec.drain_per_s * (travel + 2 * s)
+        return {
+            "travel_s": round(travel, 1),
+            "elevator_s": round(float(self.E[robot.pos, q] + self.E[q, d]), 1),
+            "door_s": round(float(self.D[robot.pos, q] + self.D[q, d]), 1),
+            "wait_s": round(max(0.0, arrive - t - to_pick), 1),
+            "lateness_s": round(late, 1),
+            "battery_after": round(battery, 3),
+            "finish": format_time(fin),
+            "cost": round(fin + self.sr.lateness_weight * late, 1),
+        }
+
+    def _explain(self, robot: _Robot, j: int, q: int) -> None:
+        chosen = self._terms(robot, j, q)
+        others = [(self._terms(o, j, q), o.spec.name) for o in self.robots
+                  if o is not robot and not o.dead]
+        others = [(terms, name) for terms, name in others if math.isfinite(terms["cost"])]
+        others.sort(key=lambda x: x[0]["cost"])
+        entry: dict[str, Any] = {"robot": robot.spec.name, "terms": chosen, "next_best": None}
+        if others:
+            terms, name = others[0]
+            entry["next_best"] = {"robot": name, "terms": terms}
+            entry["why"] = (f"{robot.spec.name} finishes at {chosen['finish']} "
+                            f"(cost {chosen['cost']}), {name} at {terms['finish']} "
+                            f"(cost {terms['cost']})")
+        key = self.ids[j]
+        if key in self.explanations:
+            self.explanations[key].setdefault("handover", []).append(entry)
+        else:
+            self.explanations[key] = entry
+
+
+@hookimpl
+def register_job_schedulers() -> list[type[JobScheduler]]:
+    """The shortest-remain scheduler."""
+    return [ShortestRemainScheduler]

@@ -1,0 +1,3 @@
+# expect 2:3: job is missing 'delivery'
+- id: J1
+  pickup: post

@@ -1,0 +1,3 @@
+# expect 2:1: expected a list of jobs
+id: J1
+pickup: post
