@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 
 from executive import __version__
-from executive.cli import bench, building, plan, plugins_cmd, scan_features, scans
+from executive.cli import bench, building, mission, plan, plugins_cmd, scan_features, scans
 from executive.errors import AriadneError, ConfigError, ConfigErrors
 from executive.logs import close_logging, configure_logging
 
@@ -28,6 +28,7 @@ app = typer.Typer(
 building.app.command("route")(plan.route_command)
 app.add_typer(building.app, name="building")
 app.add_typer(plan.app, name="plan")
+app.add_typer(mission.app, name="mission")
 scan_features.register(scans.app)
 app.add_typer(scans.app, name="scans")
 app.command("plugins")(plugins_cmd.plugins)

@@ -1,0 +1,177 @@
+"""``ariadne mission``: check, show, list behaviours, draw the mode machines.
+
+The lead mounts :data:`app` as ``ariadne mission``; errors propagate as
+:class:`executive.errors.AriadneError` to ``executive.cli.main``, which prints them (one
+``FILE:LINE:COL: message`` line per problem) and exits 2. ``python -m executive.cli.mission``
+runs the same app stand-alone with the same error handling.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import py_trees
+import typer
+
+from executive.errors import ConfigError, ConfigErrors, UserError
+from executive.missions.loader import check_mission, load_mission
+from executive.missions.registry import BehaviourRegistry
+
+app = typer.Typer(
+    name="mission",
+    help="Mission files: check, show, behaviours, mode machines.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+
+class ShowFormat(StrEnum):
+    """Output formats of ``mission show``."""
+
+    ascii = "ascii"
+    dot = "dot"
+    svg = "svg"
+
+
+class MachinesFormat(StrEnum):
+    """Output formats of ``mission machines``."""
+
+    dot = "dot"
+
+
+@app.command("check")
+def check(
+    files: Annotated[list[Path], typer.Argument(help="Mission files to validate.")],
+) -> None:
+    """Validate mission (or schedule) files; print every problem as FILE:LINE:COL: message."""
+    from executive.missions.schedules import check_schedule, is_schedule
+
+    registry = BehaviourRegistry.from_catalog()
+    errors: list[ConfigError] = []
+    for path in files:
+        if is_schedule(path):
+            errors.extend(check_schedule(path, registry=registry))
+        else:
+            errors.extend(check_mission(path, registry=registry))
+    if errors:
+        raise ConfigErrors(errors)
+    typer.echo(f"{len(files)} file{'s' if len(files) != 1 else ''} ok")
+
+
+def _tree(path: Path) -> py_trees.behaviour.Behaviour:
+    from executive.missions.build import build_tree
+
+    registry = BehaviourRegistry.from_catalog()
+    return build_tree(load_mission(path, registry=registry), registry=registry)
+
+
+@app.command("show")
+def show(
+    file: Annotated[Path, typer.Argument(help="Mission file.")],
+    fmt: Annotated[ShowFormat, typer.Option("--format", help="ascii, dot or svg.")] =
+    ShowFormat.ascii,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write to FILE.")] = None,
+) -> None:
+    """Draw the mission tree (py_trees display): ASCII, Graphviz DOT, or SVG via `dot`."""
+    root = _tree(file)
+    if fmt == ShowFormat.ascii:
+        text = py_trees.display.ascii_tree(root)
+    else:
+        text = py_trees.display.dot_tree(root).to_string() if _has_pydot() else _dot(root)
+        if fmt == ShowFormat.svg:
+            dot = shutil.which("dot")
+            if dot is None:
+                raise UserError("--format svg needs Graphviz 'dot' on PATH; install graphviz "
+                                "or use --format dot")
+            text = subprocess.run([dot, "-Tsvg"], input=text, capture_output=True, text=True,
+                                  check=True).stdout
+    if output is not None:
+        output.write_text(text, encoding="utf-8")
+    else:
+        typer.echo(text)
+
+
+def _has_pydot() -> bool:
+    try:
+        import pydot  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _dot(root: py_trees.behaviour.Behaviour) -> str:
+    """DOT of a py_trees tree without pydot: shapes as py_trees draws them."""
+    shapes = {
+        py_trees.composites.Sequence: ("box", "orange"),
+        py_trees.composites.Selector: ("octagon", "cyan"),
+        py_trees.composites.Parallel: ("parallelogram", "gold"),
+    }
+    lines = ["digraph mission {", "  graph [fontname=\"times-roman\"]; node [style=filled];"]
+    ids: dict[int, str] = {}
+
+    def visit(node: py_trees.behaviour.Behaviour) -> None:
+        ident = f"n{len(ids)}"
+        ids[id(node)] = ident
+        shape, colour = next(((s, c) for cls, (s, c) in shapes.items() if isinstance(node, cls)),
+                             ("ellipse", "gray") if not node.children else ("box", "ghostwhite"))
+        label = node.name.replace('"', r"\"")
+        lines.append(f'  {ident} [label="{label}", shape={shape}, fillcolor={colour}];')
+        for child in node.children:
+            visit(child)
+            lines.append(f"  {ident} -> {ids[id(child)]};")
+
+    visit(root)
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+@app.command("behaviours")
+def behaviours(
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list.")] = False,
+) -> None:
+    """List the leaf behaviour types with their parameters and docs."""
+    specs = BehaviourRegistry.from_catalog().specs()
+    if as_json:
+        typer.echo(json.dumps([s.as_json() for s in specs], indent=2))
+        return
+    for spec in specs:
+        params = ", ".join(
+            f"{p.name}: {p.type_text}" + ("" if p.required else f" = {p.default!r}")
+            for p in spec.parameters
+        )
+        typer.echo(f"{spec.name}({params})\n    {spec.doc}\n    [{spec.plugin}]")
+
+
+@app.command("machines")
+def machines(
+    fmt: Annotated[MachinesFormat, typer.Option("--format", help="dot.")] = MachinesFormat.dot,
+) -> None:
+    """Draw the mode state machines (drive, elevator, door, docking) as Graphviz DOT."""
+    from executive.modes import machines_dot
+
+    typer.echo(machines_dot(), nl=False)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run this app stand-alone with the same error handling as ``ariadne``."""
+    import sys
+
+    from executive.cli.main import report_error
+    from executive.errors import AriadneError
+    from executive.logs import configure_logging
+
+    configure_logging(level="warning")
+    try:
+        app(args=argv, prog_name="ariadne mission")
+    except AriadneError as error:
+        sys.exit(report_error(error))
+
+
+if __name__ == "__main__":
+    main()

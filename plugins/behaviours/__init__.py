@@ -1,0 +1,1 @@
+"""Built-in mission leaf behaviours (registered through ``register_behaviours``)."""

@@ -1,0 +1,527 @@
+"""Built-in navigation behaviours: go_to, follow_corridor, pass_door, ride_elevator.
+
+They set the navigation target the fuzzy navigator follows and drive the door and elevator
+mode machines; the motion itself (and updating the robot's corridor position) belongs to the
+robot or the simulator. The door passage and elevator ride are small pollable processes
+(:class:`DoorPassage`, :class:`ElevatorRide`) so ``go_to`` can run them for the doors and
+elevators on its route. Every ``update()`` returns at once and reads time from the context.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from py_trees.common import Status
+
+from executive.context import RobotContext
+from executive.datatypes import ActionKind, Advice, FuzzyStateVariable, Route, RouteLeg, Secret
+from executive.errors import PlanningError
+from executive.hookspecs import hookimpl
+from executive.interfaces import BehaviourType
+from executive.missions.behaviour import ContextBehaviour, ContextBehaviourType
+
+APPROACH_M = 1.5  # stop this far before an automatic door and request it
+
+
+def find_door(ctx: RobotContext, number: int) -> tuple[int, float, Secret | None] | None:
+    """``(corridor, centre along_m, code)`` of door ``number`` in the building, if any."""
+    if ctx.building is None:
+        return None
+    for corridor in ctx.building.corridors:
+        for _, element in corridor.doors():
+            if element.door_number == number:
+                return corridor.number, element.centre_m, corridor.code("door", number)
+    return None
+
+
+class DoorPassage:
+    """Request a door open with its code, wait, pass centred: the ``door`` machine's run."""
+
+    def __init__(self, ctx: RobotContext, *, number: int, corridor: int, centre_m: float,
+                 code: Secret | None, direction: float, pass_m: float = 1.0,
+                 timeout_s: float = 30.0) -> None:
+        self.ctx, self.number, self.corridor = ctx, number, corridor
+        self.centre_m, self.code, self.direction = centre_m, code, direction
+        self.pass_m, self.timeout_s = pass_m, timeout_s
+        self.machine = ctx.machines.door
+        self._deadline_s = 0.0
+
+    def start(self) -> None:
+        """Fire ``request``, send the code to the door, hold before it."""
+        self.machine.fire("reset")
+        self.machine.fire("request")
+        self.ctx.hold()
+        self.ctx.devices.request_door_open(self.number, self.code)
+        self.machine.fire("requested")
+        self._deadline_s = self.ctx.now_s() + self.timeout_s
+
+    def step(self) -> Status:
+        """Poll the door; RUNNING while waiting or passing."""
+        state = self.machine.state
+        door = self.ctx.devices.door_state(self.number)
+        if door == "jammed" and state in ("requesting", "waiting"):
+            self.machine.fire("jammed")
+            self.ctx.emit("incident", "door jammed", door=self.number)
+            return Status.FAILURE
+        if self.ctx.now_s() >= self._deadline_s:
+            self.machine.fire("timed_out")
+            self.ctx.emit("incident", "door did not open", door=self.number)
+            return Status.FAILURE
+        if state == "waiting" and door == "open" and self.machine.fire("opened"):
+            centred = (FuzzyStateVariable(Advice.CENTRE, 1.0, corridor=self.corridor),)
+            self.ctx.drive_to(self.corridor, self.centre_m + self.direction * self.pass_m,
+                              centred)
+        elif self.machine.state == "passing" and self.ctx.target.reached(self.ctx.state):
+            self.machine.fire("passed")
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+class ElevatorRide:
+    """Call, wait, enter by line-tracking, select the floor, ride, exit: the ``elevator`` run.
+
+    Each phase has ``timeout_s``; after a timeout the ride is retried up to ``attempts``
+    times in all (then FAILURE, so a selector can try another elevator).
+    """
+
+    def __init__(self, ctx: RobotContext, *, elevator: int, from_stop: int, to_stop: int,
+                 exit_corridor: int, exit_along_m: float, timeout_s: float = 60.0,
+                 attempts: int = 2) -> None:
+        self.ctx, self.elevator = ctx, elevator
+        self.from_stop, self.to_stop = from_stop, to_stop
+        self.exit_corridor, self.exit_along_m = exit_corridor, exit_along_m
+        self.timeout_s, self.attempts = timeout_s, attempts
+        self.machine = ctx.machines.elevator
+        self._tries = 0
+        self._deadline_s = 0.0
+        cabin = ctx.building.corridor(elevator) if ctx.building is not None else None
+        self.cabin_m = cabin.length_m / 2.0 if cabin is not None else 0.0
+        self.call_code = cabin.code("call", from_stop) if cabin is not None else None
+        self.floor_code = cabin.code("floor", to_stop) if cabin is not None else None
+
+    def _phase(self) -> None:
+        self._deadline_s = self.ctx.now_s() + self.timeout_s
+
+    def start(self) -> None:
+        """Fire ``call`` and call the cabin to the robot's stop."""
+        self.machine.fire("reset")
+        self.machine.fire("call")
+        self._call()
+
+    def _call(self) -> None:
+        self._tries += 1
+        self.ctx.hold()
+        self.ctx.devices.call_elevator(self.elevator, self.from_stop, self.call_code)
+        self.machine.fire("called")
+        self._phase()
+
+    def step(self) -> Status:
+        """Poll the cabin and the robot; RUNNING until out at the target floor."""
+        ctx, m = self.ctx, self.machine
+        cabin = ctx.devices.elevator_state(self.elevator)
+        if ctx.now_s() >= self._deadline_s or cabin.state == "stuck":
+            m.fire("timed_out")
+            ctx.emit("incident", "elevator ride failed", elevator=self.elevator,
+                     attempt=self._tries)
+            if self._tries >= self.attempts:
+                ctx.machines.drive.fire("navigate")
+                return Status.FAILURE
+            m.fire("retry")
+            self._call()
+            return Status.RUNNING
+        state = m.state
+        if state == "waiting" and cabin.stop == self.from_stop and cabin.doors_open:
+            m.fire("doors_opened")
+            self._phase()
+        elif state == "doors_open":
+            ctx.machines.drive.fire("track_line")
+            if m.fire("enter"):
+                ctx.drive_to(self.elevator, self.cabin_m, tolerance_m=0.5)
+                self._phase()
+        elif state == "entering" and ctx.target.reached(ctx.state):
+            m.fire("entered")
+            ctx.hold()
+            ctx.devices.select_floor(self.elevator, self.to_stop, self.floor_code)
+            m.fire("floor_selected")
+            self._phase()
+        elif state == "riding" and cabin.stop == self.to_stop and cabin.doors_open:
+            m.fire("doors_opened")
+            m.fire("exit")
+            ctx.drive_to(self.exit_corridor, self.exit_along_m)
+            self._phase()
+        elif state == "exiting" and ctx.target.reached(ctx.state):
+            m.fire("exited")
+            ctx.machines.drive.fire("navigate")
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+def _door_number(action: Any) -> int | None:
+    value = action.params.get("door") if action.params else None
+    if value is None and action.target is not None and str(action.target).isdigit():
+        value = action.target
+    return int(value) if value is not None else None
+
+
+@dataclass
+class _LegRun:
+    leg: RouteLeg
+    doors: list[Any] = field(default_factory=list)
+    process: DoorPassage | ElevatorRide | None = None
+
+
+class RouteFollower:
+    """Drives a planned route corridor by corridor, passing doors and riding elevators."""
+
+    def __init__(self, ctx: RobotContext, route: Route, *, tolerance_m: float = 0.3) -> None:
+        self.ctx = ctx
+        self.route = route
+        self.tolerance_m = tolerance_m
+        self.legs = list(route.legs)
+        self.index = -1
+        self.run: _LegRun | None = None
+
+    def _advice(self, corridor: int) -> tuple[FuzzyStateVariable, ...]:
+        return tuple(a for a in self.route.advice if a.corridor in (None, corridor))
+
+    def _next_leg(self) -> Status:
+        self.index += 1
+        if self.index >= len(self.legs):
+            self.ctx.hold()
+            return Status.SUCCESS
+        leg = self.legs[self.index]
+        run = _LegRun(leg)
+        if leg.from_stop is not None and leg.to_stop is not None:
+            nxt = self.legs[self.index + 1] if self.index + 1 < len(self.legs) else None
+            if nxt is None:
+                raise PlanningError(f"route ends inside elevator {leg.corridor}")
+            run.process = ElevatorRide(self.ctx, elevator=leg.corridor, from_stop=leg.from_stop,
+                                       to_stop=leg.to_stop, exit_corridor=nxt.corridor,
+                                       exit_along_m=nxt.from_m)
+            run.process.start()
+        else:
+            sign = 1.0 if leg.to_m >= leg.from_m else -1.0
+            lo, hi = sorted((leg.from_m, leg.to_m))
+            run.doors = sorted(
+                (a for a in self.route.actions
+                 if a.corridor == leg.corridor and a.kind == ActionKind.OPEN_DOOR
+                 and lo <= a.at_m <= hi and _door_number(a) is not None
+                 and not a.params.get("manual")),
+                key=lambda a: sign * a.at_m,
+            )
+            self._drive(run)
+        self.run = run
+        return Status.RUNNING
+
+    def _drive(self, run: _LegRun) -> None:
+        leg = run.leg
+        target = leg.to_m
+        if run.doors:
+            target = run.doors[0].at_m  # the local planner puts it ahead of the door
+        self.ctx.drive_to(leg.corridor, target, self._advice(leg.corridor),
+                          tolerance_m=self.tolerance_m)
+
+    def step(self) -> Status:
+        """Advance; SUCCESS at the goal, FAILURE if a door or elevator fails."""
+        if self.run is None:
+            return self._next_leg()
+        run = self.run
+        if run.process is not None:
+            status = run.process.step()
+            if status == Status.FAILURE:
+                return status
+            if status == Status.SUCCESS:
+                rode = isinstance(run.process, ElevatorRide)
+                run.process = None
+                if rode:
+                    return self._next_leg()
+                self._drive(run)
+            return Status.RUNNING
+        if not self.ctx.target.reached(self.ctx.state):
+            return Status.RUNNING
+        if run.doors:
+            action = run.doors.pop(0)
+            number = _door_number(action)
+            assert number is not None
+            leg = run.leg
+            sign = 1.0 if leg.to_m >= leg.from_m else -1.0
+            run.process = DoorPassage(self.ctx, number=number, corridor=leg.corridor,
+                                      centre_m=action.at_m, code=action.code, direction=sign,
+                                      pass_m=APPROACH_M + 1.0)
+            run.process.start()
+            return Status.RUNNING
+        return self._next_leg()
+
+
+# --------------------------------------------------------------------------- go_to
+
+
+@dataclass(frozen=True)
+class GoToParameters:
+    """Parameters of ``go_to``."""
+
+    place: str
+    timeout_s: float = 900.0
+    tolerance_m: float = 0.3
+
+
+class GoToBehaviour(ContextBehaviour):
+    """Plans a route to a place and drives it; RUNNING until there."""
+
+    def initialise(self) -> None:
+        """Plan the route (a planning failure shows in the first update)."""
+        self._follower: RouteFollower | None = None
+        self._error: str | None = None
+        self._deadline_s = self.ctx.now_s() + float(self.value("timeout_s"))
+        try:
+            place = self.ctx.find_place(str(self.value("place")))
+            route = self.ctx.plan_route(place)
+            if not route.legs:
+                route = Route(corridors=(place.corridor,), floors=(place.floor,),
+                              legs=(RouteLeg(place.corridor, self.ctx.state.along_m,
+                                             place.along_m, place.floor),),
+                              actions=route.actions, advice=route.advice)
+            self._follower = RouteFollower(self.ctx, route,
+                                           tolerance_m=float(self.value("tolerance_m")))
+        except PlanningError as exc:
+            self._error = str(exc)
+
+    def update(self) -> Status:
+        """Drive the route leg by leg."""
+        if self._error is not None or self._follower is None:
+            return self.fail("route_failed", place=str(self.value("place")), reason=self._error)
+        if self.ctx.now_s() >= self._deadline_s:
+            self.ctx.hold()
+            return self.fail("go_to_timed_out", place=str(self.value("place")))
+        status = self._follower.step()
+        if status == Status.FAILURE:
+            self.ctx.hold()
+            return self.fail("go_to_failed", place=str(self.value("place")))
+        return status
+
+    def terminate(self, new_status: Status) -> None:
+        """Stop at once when interrupted."""
+        if new_status == Status.INVALID:
+            self.ctx.hold()
+
+
+class GoToAction(ContextBehaviourType):
+    """Go to a place (room, usage or person): plans a route with the route and local
+    planners and drives it corridor by corridor, opening doors and riding elevators.
+
+    FAILURE when no route exists, a door or elevator fails, or after ``timeout_s``.
+    """
+
+    name: ClassVar[str] = "go_to"
+    parameters: ClassVar[type] = GoToParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = GoToBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Timeout and tolerance must be positive."""
+        return _positive(params, "timeout_s", "tolerance_m")
+
+
+def _positive(params: dict[str, Any], *keys: str) -> list[tuple[str, str]]:
+    return [(k, f"must be > 0, got {params[k]!r}") for k in keys
+            if k in params and isinstance(params[k], int | float) and not params[k] > 0]
+
+
+# --------------------------------------------------------------------------- follow_corridor
+
+
+@dataclass(frozen=True)
+class FollowCorridorParameters:
+    """Parameters of ``follow_corridor``."""
+
+    corridor: int
+    to_m: float
+    keep_right: bool = True
+    timeout_s: float = 300.0
+    tolerance_m: float = 0.3
+
+
+class FollowCorridorBehaviour(ContextBehaviour):
+    """Drives along one corridor to a distance."""
+
+    def initialise(self) -> None:
+        """Set the target."""
+        advice = Advice.KEEP_RIGHT if self.value("keep_right") else Advice.CENTRE
+        corridor = int(self.value("corridor"))
+        self.ctx.drive_to(corridor, float(self.value("to_m")),
+                          (FuzzyStateVariable(advice, 1.0, corridor=corridor),),
+                          tolerance_m=float(self.value("tolerance_m")))
+        self._deadline_s = self.ctx.now_s() + float(self.value("timeout_s"))
+
+    def update(self) -> Status:
+        """SUCCESS when there."""
+        if self.ctx.target.reached(self.ctx.state):
+            self.ctx.hold()
+            return Status.SUCCESS
+        if self.ctx.now_s() >= self._deadline_s:
+            self.ctx.hold()
+            return self.fail("follow_corridor_timed_out", corridor=self.value("corridor"))
+        return Status.RUNNING
+
+
+class FollowCorridorAction(ContextBehaviourType):
+    """Follow corridor ``corridor`` to ``to_m`` metres along it, keeping right (or centred)."""
+
+    name: ClassVar[str] = "follow_corridor"
+    parameters: ClassVar[type] = FollowCorridorParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = FollowCorridorBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Timeout and tolerance must be positive, to_m not negative."""
+        out = _positive(params, "timeout_s", "tolerance_m")
+        if isinstance(params.get("to_m"), int | float) and params["to_m"] < 0:
+            out.append(("to_m", "must be >= 0"))
+        return out
+
+
+# --------------------------------------------------------------------------- pass_door
+
+
+@dataclass(frozen=True)
+class PassDoorParameters:
+    """Parameters of ``pass_door``."""
+
+    door: int
+    pass_m: float = 1.0
+    timeout_s: float = 30.0
+
+
+class PassDoorBehaviour(ContextBehaviour):
+    """Runs a :class:`DoorPassage` for one door."""
+
+    def initialise(self) -> None:
+        """Find the door and request it open."""
+        self._process: DoorPassage | None = None
+        found = find_door(self.ctx, int(self.value("door")))
+        if found is None:
+            return
+        corridor, centre_m, code = found
+        state = self.ctx.state
+        direction = 1.0 if state.corridor != corridor or state.along_m <= centre_m else -1.0
+        self._process = DoorPassage(self.ctx, number=int(self.value("door")), corridor=corridor,
+                                    centre_m=centre_m, code=code, direction=direction,
+                                    pass_m=float(self.value("pass_m")),
+                                    timeout_s=float(self.value("timeout_s")))
+        self._process.start()
+
+    def update(self) -> Status:
+        """Poll the door passage."""
+        if self._process is None:
+            return self.fail("door_unknown", door=self.value("door"))
+        status = self._process.step()
+        if status == Status.FAILURE:
+            return self.fail("door_blocked", door=self.value("door"))
+        return status
+
+
+class PassDoorAction(ContextBehaviourType):
+    """Pass automatic door ``door``: request it open with its code, wait, drive through
+    centred. FAILURE (and an incident) when it is jammed or does not open in time.
+    """
+
+    name: ClassVar[str] = "pass_door"
+    parameters: ClassVar[type] = PassDoorParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = PassDoorBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Timeout and pass distance must be positive."""
+        return _positive(params, "timeout_s", "pass_m")
+
+
+# --------------------------------------------------------------------------- ride_elevator
+
+
+@dataclass(frozen=True)
+class RideElevatorParameters:
+    """Parameters of ``ride_elevator``."""
+
+    elevator: int
+    to_floor: int
+    timeout_s: float = 60.0
+    attempts: int = 2
+
+
+class RideElevatorBehaviour(ContextBehaviour):
+    """Runs an :class:`ElevatorRide` from the robot's floor to ``to_floor``."""
+
+    def initialise(self) -> None:
+        """Work out the stops and the exit, call the cabin."""
+        self._process: ElevatorRide | None = None
+        self._why = "no building"
+        ctx, building = self.ctx, self.ctx.building
+        if building is None:
+            return
+        elevator = int(self.value("elevator"))
+        if not building.has_corridor(elevator) or not building.corridor(elevator).is_elevator:
+            self._why = f"corridor {elevator} is not an elevator"
+            return
+        levels = building.stop_levels(elevator)
+        to_floor = int(self.value("to_floor"))
+        if ctx.state.floor not in levels or to_floor not in levels:
+            self._why = f"elevator {elevator} does not stop at floors {ctx.state.floor}, {to_floor}"
+            return
+        to_stop = levels.index(to_floor)
+        link = building.corridor(elevator).link(to_stop)
+        if link is None:
+            self._why = f"elevator {elevator} stop {to_stop} leads nowhere"
+            return
+        exit_corridor = building.corridor(link.corridor)
+        branch_m = exit_corridor.branch_points[link.other_branch][0]
+        exit_m = min(max(branch_m + (1.0 if branch_m < exit_corridor.length_m / 2 else -1.0),
+                         0.0), exit_corridor.length_m)
+        self._process = ElevatorRide(
+            ctx, elevator=elevator, from_stop=levels.index(ctx.state.floor), to_stop=to_stop,
+            exit_corridor=link.corridor, exit_along_m=exit_m,
+            timeout_s=float(self.value("timeout_s")), attempts=int(self.value("attempts")),
+        )
+        self._process.start()
+
+    def update(self) -> Status:
+        """Poll the ride."""
+        if self._process is None:
+            return self.fail("elevator_unusable", reason=self._why)
+        status = self._process.step()
+        if status == Status.FAILURE:
+            return self.fail("elevator_failed", elevator=self.value("elevator"))
+        return status
+
+
+class RideElevatorAction(ContextBehaviourType):
+    """Ride elevator ``elevator`` to floor ``to_floor``: call, wait, enter by
+    line-tracking, select the floor, ride, exit. Retries ``attempts`` times in all.
+    """
+
+    name: ClassVar[str] = "ride_elevator"
+    parameters: ClassVar[type] = RideElevatorParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = RideElevatorBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Timeout positive, at least one attempt, a non-negative floor."""
+        out = _positive(params, "timeout_s", "attempts")
+        if isinstance(params.get("to_floor"), int) and params["to_floor"] < 0:
+            out.append(("to_floor", "must be >= 0"))
+        return out
+
+
+def distance_to_target(ctx: RobotContext) -> float:
+    """Metres left to the navigation target (``inf`` when on another corridor)."""
+    t = ctx.target
+    if t.corridor is None or ctx.state.corridor != t.corridor:
+        return math.inf
+    return abs(ctx.state.along_m - t.along_m)
+
+
+@hookimpl
+def register_behaviours() -> list[type[BehaviourType]]:
+    """The navigation behaviours."""
+    return [GoToAction, FollowCorridorAction, PassDoorAction, RideElevatorAction]

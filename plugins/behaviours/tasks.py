@@ -1,0 +1,353 @@
+"""Built-in task behaviours: pickup, deliver, announce, patrol, wait_until, report.
+
+Waiting behaviours show a message on the robot's display and poll the robot state (the
+payload sensor or button the robot process or simulator updates); nothing here blocks or
+reads the wall clock.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from py_trees.common import Status
+
+from executive.datatypes import ObstacleClass
+from executive.errors import PlanningError
+from executive.hookspecs import hookimpl
+from executive.interfaces import BehaviourType
+from executive.missions.behaviour import ContextBehaviour, ContextBehaviourType
+from plugins.behaviours.navigation import RouteFollower, _positive
+
+DAY_S = 86400.0
+_TIME = re.compile(r"^([01]?\d|2[0-3]):([0-5]\d)(?::([0-5]\d))?$")
+
+
+def parse_clock_time(text: str) -> float | None:
+    """``"HH:MM"`` or ``"HH:MM:SS"`` as seconds after midnight, ``None`` if malformed."""
+    match = _TIME.match(text)
+    if not match:
+        return None
+    h, m, s = match.group(1), match.group(2), match.group(3) or "0"
+    return int(h) * 3600.0 + int(m) * 60.0 + int(s)
+
+
+# --------------------------------------------------------------------------- pickup / deliver
+
+
+@dataclass(frozen=True)
+class PickupParameters:
+    """Parameters of ``pickup``."""
+
+    item: str = "mail"
+    message: str = "Please load the {item} and press OK"
+    timeout_s: float = 300.0
+
+
+class PickupBehaviour(ContextBehaviour):
+    """Wait until something is loaded."""
+
+    def initialise(self) -> None:
+        """Show the message."""
+        self._deadline_s = self.ctx.now_s() + float(self.value("timeout_s"))
+        self.ctx.hold()
+        self.ctx.show(str(self.value("message")).replace("{item}", str(self.value("item"))))
+
+    def update(self) -> Status:
+        """SUCCESS once a payload is on board."""
+        ctx = self.ctx
+        if ctx.state.payload is not None:
+            ctx.show("")
+            ctx.emit("pickup", f"picked up {self.value('item')}", item=self.value("item"))
+            return Status.SUCCESS
+        if ctx.now_s() >= self._deadline_s:
+            ctx.show("")
+            return self.fail("pickup_timed_out", item=self.value("item"))
+        return Status.RUNNING
+
+
+class PickupAction(ContextBehaviourType):
+    """Wait for a load: shows ``message`` and waits until the payload sensor reports
+    something on board; FAILURE after ``timeout_s``.
+    """
+
+    name: ClassVar[str] = "pickup"
+    parameters: ClassVar[type] = PickupParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = PickupBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Timeout positive."""
+        return _positive(params, "timeout_s")
+
+
+@dataclass(frozen=True)
+class DeliverParameters:
+    """Parameters of ``deliver``."""
+
+    recipient: str = ""
+    message: str = "Delivery for {recipient}: please take it and press OK"
+    timeout_s: float = 300.0
+
+
+class DeliverBehaviour(ContextBehaviour):
+    """Wait until the load is taken."""
+
+    def initialise(self) -> None:
+        """Show the message."""
+        self._deadline_s = self.ctx.now_s() + float(self.value("timeout_s"))
+        self.ctx.hold()
+        self.ctx.show(str(self.value("message")).replace("{recipient}",
+                                                         str(self.value("recipient"))))
+
+    def update(self) -> Status:
+        """SUCCESS once the payload is gone."""
+        ctx = self.ctx
+        if ctx.state.payload is None:
+            ctx.show("")
+            ctx.emit("delivery", "delivered", recipient=self.value("recipient"))
+            return Status.SUCCESS
+        if ctx.now_s() >= self._deadline_s:
+            ctx.show("")
+            ctx.emit("report", "delivery not taken", recipient=self.value("recipient"))
+            return self.fail("deliver_timed_out", recipient=self.value("recipient"))
+        return Status.RUNNING
+
+
+class DeliverAction(ContextBehaviourType):
+    """Hand over a load: shows ``message`` and waits until the payload is taken;
+    FAILURE (and a report) after ``timeout_s``.
+    """
+
+    name: ClassVar[str] = "deliver"
+    parameters: ClassVar[type] = DeliverParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = DeliverBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Timeout positive."""
+        return _positive(params, "timeout_s")
+
+
+# --------------------------------------------------------------------------- announce / report
+
+
+@dataclass(frozen=True)
+class AnnounceParameters:
+    """Parameters of ``announce``."""
+
+    message: str
+    duration_s: float = 0.0
+
+
+class AnnounceBehaviour(ContextBehaviour):
+    """Show and announce a message."""
+
+    def initialise(self) -> None:
+        """Show it now."""
+        self._until_s = self.ctx.now_s() + float(self.value("duration_s"))
+        self.ctx.show(str(self.value("message")))
+        self.ctx.emit("announcement", str(self.value("message")))
+
+    def update(self) -> Status:
+        """SUCCESS after ``duration_s``."""
+        return Status.SUCCESS if self.ctx.now_s() >= self._until_s else Status.RUNNING
+
+
+class AnnounceAction(ContextBehaviourType):
+    """Show ``message`` on the display (and as an announcement event) for ``duration_s``."""
+
+    name: ClassVar[str] = "announce"
+    parameters: ClassVar[type] = AnnounceParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = AnnounceBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Duration not negative."""
+        d = params.get("duration_s")
+        return [("duration_s", "must be >= 0")] if isinstance(d, int | float) and d < 0 else []
+
+
+@dataclass(frozen=True)
+class ReportParameters:
+    """Parameters of ``report``."""
+
+    message: str
+    kind: str = "report"
+
+
+class ReportBehaviour(ContextBehaviour):
+    """Raise one mission event."""
+
+    def update(self) -> Status:
+        """Emit and succeed."""
+        self.ctx.emit(str(self.value("kind")), str(self.value("message")))
+        return Status.SUCCESS
+
+
+class ReportAction(ContextBehaviourType):
+    """Send a report (``kind``: report or incident) with ``message`` to the event sink."""
+
+    name: ClassVar[str] = "report"
+    parameters: ClassVar[type] = ReportParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = ReportBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Kind is report or incident."""
+        kind = params.get("kind", "report")
+        return [] if kind in ("report", "incident") else [
+            ("kind", f"must be report or incident, got {kind!r}")]
+
+
+# --------------------------------------------------------------------------- wait_until
+
+
+@dataclass(frozen=True)
+class WaitUntilParameters:
+    """Parameters of ``wait_until``."""
+
+    time: str
+
+
+class WaitUntilBehaviour(ContextBehaviour):
+    """Wait for a time of day on the context clock."""
+
+    def initialise(self) -> None:
+        """Fix the next occurrence of the time (today or tomorrow)."""
+        now = self.ctx.now_s()
+        at = parse_clock_time(str(self.value("time")))
+        self._at_s = math.nan if at is None else at + math.floor(now / DAY_S) * DAY_S
+        if self._at_s < now:
+            self._at_s += DAY_S
+
+    def update(self) -> Status:
+        """SUCCESS once the time has come."""
+        if math.isnan(self._at_s):
+            return self.fail("wait_until_bad_time", time=self.value("time"))
+        return Status.SUCCESS if self.ctx.now_s() >= self._at_s else Status.RUNNING
+
+
+class WaitUntilAction(ContextBehaviourType):
+    """Wait until the clock shows ``time`` ("HH:MM", 24 h; the next occurrence)."""
+
+    name: ClassVar[str] = "wait_until"
+    parameters: ClassVar[type] = WaitUntilParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = WaitUntilBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """The time is HH:MM."""
+        t = params.get("time")
+        if isinstance(t, str) and parse_clock_time(t) is None:
+            return [("time", f"{t!r} is not a time of day HH:MM")]
+        return []
+
+
+# --------------------------------------------------------------------------- patrol
+
+
+@dataclass(frozen=True)
+class PatrolParameters:
+    """Parameters of ``patrol``."""
+
+    waypoints: tuple[str, ...]
+    rounds: int = 1
+    check_doors: bool = True
+    expect_empty: bool = True
+    timeout_s: float = 3600.0
+
+
+class PatrolBehaviour(ContextBehaviour):
+    """Visit waypoints for some rounds, checking each; findings become incidents."""
+
+    def initialise(self) -> None:
+        """Start at the first waypoint of round one."""
+        self._deadline_s = self.ctx.now_s() + float(self.value("timeout_s"))
+        self._round = 0
+        self._index = -1
+        self._follower: RouteFollower | None = None
+        self.incidents = 0
+        self._next()
+
+    def _next(self) -> bool:
+        waypoints = list(self.value("waypoints"))
+        self._index += 1
+        if self._index >= len(waypoints):
+            self._round += 1
+            self._index = 0
+        if self._round >= int(self.value("rounds")) or not waypoints:
+            return False
+        name = waypoints[self._index]
+        try:
+            place = self.ctx.find_place(name)
+            self._place = place
+            self._follower = RouteFollower(self.ctx, self.ctx.plan_route(place))
+        except PlanningError as exc:
+            self.ctx.emit("incident", "patrol waypoint unreachable", waypoint=name,
+                          reason=str(exc))
+            self.incidents += 1
+            self._follower = None
+        return True
+
+    def _check(self) -> None:
+        ctx, place = self.ctx, self._place
+        if self.value("check_doors") and place.door_number is not None:
+            state = ctx.devices.door_state(place.door_number)
+            if state != "closed":
+                ctx.emit("incident", f"door {state}", door=place.door_number,
+                         waypoint=place.name)
+                self.incidents += 1
+        features = ctx.state.features
+        if self.value("expect_empty") and features is not None and any(
+            o.cls == ObstacleClass.PERSON for o in features.obstacles
+        ):
+            ctx.emit("incident", "person where none should be", waypoint=place.name)
+            self.incidents += 1
+
+    def update(self) -> Status:
+        """Drive to the current waypoint, check it, go on; SUCCESS after the last round."""
+        if self.ctx.now_s() >= self._deadline_s:
+            self.ctx.hold()
+            return self.fail("patrol_timed_out", round=self._round)
+        if self._follower is None:
+            return Status.RUNNING if self._next() else Status.SUCCESS
+        status = self._follower.step()
+        if status == Status.RUNNING:
+            return status
+        if status == Status.SUCCESS:
+            self._check()
+        else:
+            self.ctx.emit("incident", "patrol waypoint not reached", waypoint=self._place.name)
+            self.incidents += 1
+        if not self._next():
+            self.ctx.hold()
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+class PatrolAction(ContextBehaviourType):
+    """Patrol: visit ``waypoints`` (places) for ``rounds`` rounds; at each, check that
+    its door is closed and no person is where none should be, reporting incidents.
+    """
+
+    name: ClassVar[str] = "patrol"
+    parameters: ClassVar[type] = PatrolParameters
+    behaviour: ClassVar[type[ContextBehaviour]] = PatrolBehaviour
+
+    @classmethod
+    def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """At least one waypoint and one round, timeout positive."""
+        out = _positive(params, "rounds", "timeout_s")
+        if isinstance(params.get("waypoints"), tuple) and not params["waypoints"]:
+            out.append(("waypoints", "needs at least one place"))
+        return out
+
+
+@hookimpl
+def register_behaviours() -> list[type[BehaviourType]]:
+    """The task behaviours."""
+    return [PickupAction, DeliverAction, AnnounceAction, ReportAction, WaitUntilAction,
+            PatrolAction]

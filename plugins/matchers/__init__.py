@@ -1,0 +1,1 @@
+"""Layer III matchers."""

@@ -1,0 +1,1 @@
+# 1:1: mission file is empty

@@ -1,0 +1,5 @@
+# 5:3: sequence has no children
+name: empty
+tree:
+  type: sequence
+  children: []

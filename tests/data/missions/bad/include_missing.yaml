@@ -1,0 +1,5 @@
+# 5:9: included mission file 'nowhere.yaml' does not exist
+name: include_missing
+tree:
+  type: include
+  file: nowhere.yaml

@@ -1,0 +1,3 @@
+# 2:1: mission has no 'tree:'
+name: no_tree
+description: nothing to do

@@ -1,0 +1,4 @@
+# 5:1: YAML syntax error
+name: broken
+tree:
+  type: [sequence

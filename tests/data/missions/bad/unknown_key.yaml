@@ -1,0 +1,4 @@
+# 3:1: unknown mission key 'paramters'
+name: typo
+paramters: {}
+tree: {type: report, message: hi}

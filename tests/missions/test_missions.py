@@ -1,0 +1,173 @@
+"""Shipped missions and schedules, the registry, building trees, the third-party behaviour."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import py_trees
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from py_trees.common import Status
+
+from executive.context import FakeClock, FakeDeviceBus, RobotContext
+from executive.errors import ConfigErrors
+from executive.missions.build import build_tree
+from executive.missions.loader import load_mission
+from executive.missions.registry import BehaviourRegistry
+from executive.missions.schedules import load_schedule, parse_cron
+from executive.pluginmanager import make_catalog
+from tests.conftest import DATA
+from tests.missions.conftest import BUILTIN, MISSIONS, run_mission
+
+SHIPPED = sorted(MISSIONS.glob("*.yaml"))
+
+
+def test_four_missions_are_shipped() -> None:
+    assert {p.stem for p in SHIPPED} >= {"mail_delivery", "coffee_round", "night_patrol",
+                                         "recharge"}
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_shipped_mission_loads_and_builds(path, registry) -> None:
+    mission = load_mission(path, registry=registry)
+    root = build_tree(mission, registry=registry, namespace="/t")
+    assert isinstance(root, py_trees.behaviour.Behaviour)
+    assert len(list(root.iterate())) > 3
+
+
+def test_cli_check_shipped_missions_and_schedule() -> None:
+    files = [*map(str, SHIPPED), str(MISSIONS / "schedules" / "weekday.yaml")]
+    result = run_mission("check", *files)
+    assert result.returncode == 0, result.stderr
+    assert "ok" in result.stdout
+
+
+def test_weekday_schedule(registry) -> None:
+    schedule = load_schedule(MISSIONS / "schedules" / "weekday.yaml", registry=registry)
+    mail = next(e for e in schedule.entries if "mail" in e.mission)
+    assert mail.at is not None and mail.at.times_of_day_s() == [9 * 3600.0, 14 * 3600.0]
+    assert mail.at.matches(minute=0, hour=14, day=3, month=5, weekday=2)
+    assert not mail.at.matches(minute=0, hour=14, day=3, month=5, weekday=6)
+    assert any(e.on_demand for e in schedule.entries)
+
+
+@given(st.integers(0, 59), st.integers(0, 23))
+def test_cron_single_time_round_trip(minute: int, hour: int) -> None:
+    spec = parse_cron(f"{minute} {hour} * * *")
+    assert spec.times_of_day_s() == [hour * 3600.0 + minute * 60.0]
+
+
+@pytest.mark.parametrize("text", ["0 9 * *", "61 9 * * *", "0 9 * * 8", "x 9 * * *",
+                                  "0 9-7 * * *"])
+def test_bad_cron_is_rejected(text: str) -> None:
+    with pytest.raises(ValueError):
+        parse_cron(text)
+
+
+def test_registry_lists_every_builtin(registry) -> None:
+    expected = {"go_to", "follow_corridor", "pass_door", "ride_elevator", "dock", "charge",
+                "undock", "pickup", "deliver", "announce", "patrol", "check_battery",
+                "wait_until", "report"}
+    assert expected <= set(registry.names())
+    for spec in registry.specs():
+        assert spec.doc, spec.name
+        entry = spec.as_json()
+        assert set(entry) == {"name", "parameters", "doc", "plugin"}
+
+
+def test_cli_behaviours_json() -> None:
+    result = run_mission("behaviours", "--json")
+    assert result.returncode == 0, result.stderr
+    entries = json.loads(result.stdout)
+    go_to = next(e for e in entries if e["name"] == "go_to")
+    assert go_to["parameters"][0] == {"name": "place", "type": "str", "required": True}
+    assert "plugins.behaviours.navigation" in go_to["plugin"]
+
+
+def test_cli_show_ascii_and_dot() -> None:
+    ascii_ = run_mission("show", str(MISSIONS / "night_patrol.yaml"))
+    assert ascii_.returncode == 0, ascii_.stderr
+    assert "patrol floors" in ascii_.stdout
+    dot = run_mission("show", str(MISSIONS / "recharge.yaml"), "--format", "dot")
+    assert dot.returncode == 0 and "digraph" in dot.stdout
+
+
+def test_cli_machines_dot() -> None:
+    result = run_mission("machines", "--format", "dot")
+    assert result.returncode == 0
+    for machine in ("drive", "elevator", "door", "docking"):
+        assert f"cluster_{machine}" in result.stdout
+
+
+def _context() -> tuple[RobotContext, FakeClock]:
+    clock = FakeClock(0.0)
+    return RobotContext(clock=clock, devices=FakeDeviceBus(clock)), clock
+
+
+def _attach(ctx: RobotContext, namespace: str) -> None:
+    client = py_trees.blackboard.Client(name="test", namespace=namespace)
+    client.register_key("context", access=py_trees.common.Access.WRITE)
+    client.set("context", ctx, overwrite=True)
+
+
+def test_for_each_and_parameters(tmp_path, registry) -> None:
+    path = tmp_path / "m.yaml"
+    path.write_text(
+        "name: reports\nparameters:\n  names: {type: 'list[str]', default: [a, b, c]}\n"
+        "tree:\n  type: for_each\n  items: $names\n  as: who\n"
+        "  child: {type: report, message: $who}\n", encoding="utf-8")
+    mission = load_mission(path, registry=registry)
+    ctx, _ = _context()
+    _attach(ctx, "/fe")
+    root = build_tree(mission, registry=registry, parameters={"names": ["x", "y"]},
+                      namespace="/fe")
+    root.tick_once()
+    assert root.status == Status.SUCCESS
+    assert [e.message for e in ctx.events.of_kind("report")] == ["x", "y"]
+    with pytest.raises(ConfigErrors):
+        build_tree(mission, registry=registry, parameters={"names": 3}, namespace="/fe")
+
+
+def test_timeout_uses_the_context_clock(tmp_path, registry) -> None:
+    path = tmp_path / "m.yaml"
+    path.write_text("name: t\ntree:\n  type: timeout\n  timeout_s: 5\n"
+                    "  child: {type: wait_until, time: '10:00'}\n", encoding="utf-8")
+    ctx, clock = _context()
+    _attach(ctx, "/to")
+    root = build_tree(load_mission(path, registry=registry), registry=registry, namespace="/to")
+    root.tick_once()
+    assert root.status == Status.RUNNING
+    clock.advance(4.0)
+    root.tick_once()
+    assert root.status == Status.RUNNING
+    clock.advance(1.0)
+    root.tick_once()
+    assert root.status == Status.FAILURE
+
+
+def test_third_party_behaviour_in_a_mission(monkeypatch) -> None:
+    monkeypatch.syspath_prepend(str(DATA / "thirdparty"))
+    catalog = make_catalog([("acme", "acme_ariadne"),
+                            *((m.rsplit(".", 1)[1], m) for m in BUILTIN)],
+                           load_entry_points=False)
+    registry = BehaviourRegistry.from_catalog(catalog)
+    mission = load_mission(DATA / "missions" / "thirdparty" / "water.yaml", registry=registry)
+    ctx, _ = _context()
+    _attach(ctx, "/acme")
+    root = build_tree(mission, registry=registry, namespace="/acme")
+    root.tick_once()
+    assert root.status == Status.RUNNING
+    root.tick_once()
+    assert root.status == Status.SUCCESS
+    assert ctx.events.of_kind("report")[0].message == "plants watered"
+
+
+def test_third_party_behaviour_through_the_cli() -> None:
+    env = {"PYTHONPATH": os.pathsep.join([str(DATA / "thirdparty"), os.environ.get(
+        "PYTHONPATH", "")])}
+    result = run_mission("check", str(DATA / "missions" / "thirdparty" / "water.yaml"), env=env)
+    assert result.returncode == 0, result.stderr
+    listed = run_mission("behaviours", "--json", env=env)
+    assert any(e["name"] == "water_plants" for e in json.loads(listed.stdout))
