@@ -37,3 +37,15 @@ def shared_dir() -> Path:
     if not SHARED.is_dir():
         pytest.skip(f"shared data folder {SHARED} is absent")
     return SHARED
+
+
+@pytest.fixture(autouse=True)
+def _reset_structlog():
+    """Undo a test's logging configuration (an in-process CLI run configures structlog)."""
+    yield
+    import structlog
+
+    from executive.logs import close_logging
+
+    close_logging()
+    structlog.reset_defaults()

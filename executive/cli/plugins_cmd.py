@@ -23,4 +23,7 @@ def plugins(
     table = Table("layer", "kind", "name", "distribution", "module", title="Ariadne plugins")
     for entry in entries:
         table.add_row(*(entry[k] for k in ("layer", "kind", "name", "distribution", "module")))
-    Console().print(table)
+    console = Console()
+    if not console.is_terminal:
+        console.width = 160  # a pipe or a file: don't truncate module names
+    console.print(table)
