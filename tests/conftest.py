@@ -40,12 +40,13 @@ def shared_dir() -> Path:
 
 
 @pytest.fixture(autouse=True)
-def _reset_structlog():
-    """Undo a test's logging configuration (an in-process CLI run configures structlog)."""
+def _test_logging():
+    """Every test starts with all log levels on stderr (never stdout, where JSON goes).
+
+    An in-process CLI run reconfigures structlog; this undoes it for the next test.
+    """
+    from executive.logs import close_logging, configure_logging
+
+    configure_logging(level="debug")
     yield
-    import structlog
-
-    from executive.logs import close_logging
-
     close_logging()
-    structlog.reset_defaults()
