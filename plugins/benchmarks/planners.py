@@ -3,19 +3,24 @@
 Figures (``ariadne bench planners --json``):
 
 - ``shortest_remain_1k_s``, ``shortest_remain_10k_s``, ``shortest_remain_100k_s``: time of
-  one shortest-remain schedule (non-preemptive) of 1k / 10k / 100k generated robobench jobs
-  over 10 robots (the jobs spread over as many working days as keep the fleet busy but
-  not swamped), the travel table prepared beforehand (``prepare_table_s``);
+  one shortest-remain schedule (the multi-item variant, ``preemptive=True``, the one compared
+  with OR-Tools) of 1k / 10k / 100k generated robobench jobs over 10 robots (1,000 jobs per
+  9-hour day), the travel table prepared beforehand (``prepare_table_s``); ``*_cpu_s``
+  is the process CPU time of the same run (the machine may be shared),
+  ``shortest_remain_growth_10x`` the 100k / 10k time ratio (n log n: about 12.3) and
+  ``shortest_remain_np_*`` the non-preemptive (one item at a time) variant;
 - ``route_10k_corridors_ms``: median time-weighted route query between random offices of a
   generated 10,000-corridor, 3-level building (landmarks precomputed once:
   ``route_10k_prepare_s``; breadth-first: ``route_10k_corridors_bfs_ms``);
 - ``route_robobench_ms``: the same on robobench (``route_robobench_bfs_ms``);
 - ``sr_vs_ortools_travel_ratio`` and ``sr_vs_ortools_compute_ratio``: summed travel time
   (over the instances where OR-Tools served every job) and compute time of shortest-remain
-  (the default, non-preemptive) over OR-Tools (hard windows, ``ORTOOLS_LIMIT_S`` per
-  instance) on generated robobench instances of 20-200 jobs with 3 robots;
-  ``ortools_unassigned`` counts the jobs OR-Tools dropped. The per-instance table (with
-  the preemptive variant too) goes to stderr.
+  (multi-item, ``preemptive=True``, default settings: same capacity and slots as OR-Tools)
+  over OR-Tools (hard windows, ``ORTOOLS_LIMIT_S`` per instance) on the same generated
+  robobench instances of 20-200 jobs with 3 robots and the same travel table;
+  ``sr_np_vs_ortools_travel_ratio`` is the non-preemptive variant's ratio;
+  ``ortools_unassigned`` counts the jobs OR-Tools dropped (those instances are left out
+  of the travel ratios). The per-instance table goes to stderr.
 """
 
 from __future__ import annotations
@@ -75,6 +80,7 @@ class PlannersBenchmark(Benchmark):
         if quick:
             sizes = {"1k": 200, "10k": 500, "100k": 1000}
         first = True
+        times: dict[str, float] = {}
         for key, n in sizes.items():
             # One 9-hour working day per 1,000 jobs keeps 10 robots busy, not swamped.
             days = max(1.0, n / 1000.0)
@@ -83,9 +89,16 @@ class PlannersBenchmark(Benchmark):
             if first:
                 figures["prepare_table_s"] = round(time.perf_counter() - t0, 4)
                 first = False
-            schedule = ShortestRemainScheduler().solve(problem)
+            cpu0 = time.process_time()
+            schedule = ShortestRemainScheduler(preemptive=True).solve(problem)
+            figures[f"shortest_remain_{key}_cpu_s"] = round(time.process_time() - cpu0, 4)
             figures[f"shortest_remain_{key}_s"] = round(schedule.compute_s, 4)
             figures[f"shortest_remain_{key}_late_share"] = round(len(schedule.late) / n, 4)
+            times[key] = schedule.compute_s
+            single = ShortestRemainScheduler().solve(problem)
+            figures[f"shortest_remain_np_{key}_s"] = round(single.compute_s, 4)
+            figures[f"shortest_remain_np_{key}_late_share"] = round(len(single.late) / n, 4)
+        figures["shortest_remain_growth_10x"] = round(times["100k"] / times["10k"], 2)
 
         corridors = 1000 if quick else 10000
         big = generate_building(corridors=corridors, wall_elements=8 * corridors, levels=3)
@@ -121,20 +134,23 @@ class PlannersBenchmark(Benchmark):
         limit = 1.0 if quick else ORTOOLS_LIMIT_S
         sizes = (20, 50) if quick else SIZES
         rows = []
-        totals = {"sr_travel": 0.0, "or_travel": 0.0, "sr_compute": 0.0, "or_compute": 0.0}
+        totals = {"sr_travel": 0.0, "or_travel": 0.0, "sr_compute": 0.0, "or_compute": 0.0,
+                  "srn_travel": 0.0}
         for n in sizes:
             jobs = generate_jobs(context.building, count=n, seed=100 + n)
             problem = context.problem(jobs, default_robots(3))
-            sr = ShortestRemainScheduler(preemptive=True, lookahead_s=3600.0).solve(problem)
+            sr = ShortestRemainScheduler(preemptive=True).solve(problem)
             srn = ShortestRemainScheduler().solve(problem)
             ort = OrToolsScheduler(time_limit_s=limit).solve(problem)
             rows.append((n, sr, srn, ort))
-            totals["sr_compute"] += srn.compute_s
+            totals["sr_compute"] += sr.compute_s
             totals["or_compute"] += ort.compute_s
             if not ort.unassigned:  # travel compares only where OR-Tools served every job
-                totals["sr_travel"] += srn.travel_s
+                totals["sr_travel"] += sr.travel_s
+                totals["srn_travel"] += srn.travel_s
                 totals["or_travel"] += ort.travel_s
-        lines = ["planners: shortest-remain (SR, preemptive; SRn non-preemptive) vs OR-Tools "
+        lines = ["planners: shortest-remain (SR multi-item/preemptive; SRn non-preemptive) vs "
+                 "OR-Tools "
                  f"(hard windows, {limit:g} s limit), robobench, 3 robots",
                  f"{'jobs':>5} | {'in windows SR/SRn/OR':>21} | {'lateness s SR/SRn/OR':>22} | "
                  f"{'travel s SR/SRn/OR':>22} | {'unassigned SR/OR':>16} | "
@@ -149,6 +165,8 @@ class PlannersBenchmark(Benchmark):
         print("\n".join(lines), file=sys.stderr)
         out = {
             "sr_vs_ortools_travel_ratio": round(totals["sr_travel"] / totals["or_travel"], 4)
+            if totals["or_travel"] else float("nan"),
+            "sr_np_vs_ortools_travel_ratio": round(totals["srn_travel"] / totals["or_travel"], 4)
             if totals["or_travel"] else float("nan"),
             "sr_vs_ortools_compute_ratio": round(totals["sr_compute"] / totals["or_compute"], 6)
             if totals["or_compute"] else float("nan"),

@@ -10,9 +10,19 @@ window, hand over), plus a penalty for lateness, a bonus for priority and urgenc
 decision costs O(log n) heap work, so the whole schedule is O(n log n).
 
 - *Non-preemptive*: a robot delivers the job it carries before it picks up the next.
-- *Preemptive* (``preemptive=True``): a robot carrying items may interrupt them for a new
-  job whose remain is shorter (up to ``slots`` items and ``capacity_kg``), weighing the
-  lateness that detour causes to what it carries.
+- *Preemptive* (``preemptive=True``, multi-item): a robot carries up to ``slots`` items
+  and ``capacity_kg``. With items on board it takes the nearest feasible next event (the
+  shortest remaining travel): a delivery of an item on board, or the head pickup of a
+  place whose window opens within ``max_wait_s`` and whose detour keeps every on-board
+  delivery that can still be on time on time (score: travel to it plus ``batch_weight``
+  x the travel its delivery adds from the nearest delivery already planned). An empty
+  robot sleeps until a waiting job falls due (its latest start less ``margin_s`` and the
+  building's span, plus the robot's own distance to it, so the nearest free robot wakes
+  first); meanwhile jobs gather and are then served in one tour. Per decision: a few
+  vector operations over the places (a building constant) and O(log n) heap work.
+
+The run disables the cyclic garbage collector (it allocates two stops per job and no
+cycles; collections of the growing heap made the 100k run super-linear).
 
 Availability: a robot takes no stop its battery forecast (to the stop, on to the delivery,
 then to the charger, above ``reserve``) does not allow; then it drives to the charger,
@@ -25,6 +35,7 @@ chosen robot and of the next best.
 
 from __future__ import annotations
 
+import gc
 import heapq
 import math
 import time
@@ -70,7 +81,12 @@ class _Robot:
 
 
 class ShortestRemainScheduler(JobScheduler):
-    """The paper's "shortest remain" dispatcher: O(n log n), preemptive or not."""
+    """The paper's "shortest remain" dispatcher: O(n log n), preemptive or not.
+
+    ``margin_s``, ``batch_weight`` and ``max_wait_s`` tune the multi-item (preemptive)
+    variant: the safety margin before a job's latest start, the weight of the travel a
+    pickup's delivery adds, and the longest wait for a pickup window while carrying.
+    """
 
     name: ClassVar[str] = "shortest-remain"
 
@@ -84,6 +100,9 @@ class ShortestRemainScheduler(JobScheduler):
         urgency_s: float = 600.0,
         lookahead_s: float | None = None,
         wait_weight: float = 0.1,
+        margin_s: float = 600.0,
+        batch_weight: float = 0.5,
+        max_wait_s: float = 120.0,
     ) -> None:
         self.preemptive = preemptive
         self.explain = explain
@@ -92,6 +111,9 @@ class ShortestRemainScheduler(JobScheduler):
         self.urgency_s = urgency_s
         self.lookahead_s = lookahead_s
         self.wait_weight = wait_weight
+        self.margin_s = margin_s
+        self.batch_weight = batch_weight
+        self.max_wait_s = max_wait_s
 
     # ------------------------------------------------------------------ API
 
@@ -126,8 +148,16 @@ class ShortestRemainScheduler(JobScheduler):
     def solve(self, problem: DispatchProblem) -> Schedule:
         """Schedule a prepared problem."""
         started = time.perf_counter()
-        run = _Run(self, problem)
-        run.execute()
+        # The run allocates two stops per job and frees nothing cyclic: the cyclic
+        # collector would rescan the growing heap again and again (super-linear time).
+        collecting = gc.isenabled()
+        gc.disable()
+        try:
+            run = _Run(self, problem)
+            run.execute()
+        finally:
+            if collecting:
+                gc.enable()
         compute = time.perf_counter() - started
         schedule = schedule_from_stops(
             problem,
@@ -195,6 +225,15 @@ class _Run:
         self.hprio = np.zeros(p)
         self.hpay = np.zeros(p)
         self.hjob = [-1] * p
+        self.hdel = np.arange(p)  # delivery place of each head job (itself where none)
+        self.hdue = np.full(p, INF)  # when the head job falls due, less the robot's leg
+        self.TT = np.ascontiguousarray(self.T.T)
+        self.worst_leg_s = 3 * span + 2 * self.s
+        self.span = span
+        self.multi = sr.preemptive
+        # Multi-item mode: robots with nothing on board and nothing due sleep until the
+        # first job is due (index -> the time they became free); releases are an event.
+        self.sleeping: dict[int, float] = {}
         self.charger = problem.charger
         self.to_charger = (self.T[:, self.charger] if self.charger >= 0 else np.zeros(p))
         self.to_charger_l = self.to_charger.tolist()
@@ -205,6 +244,8 @@ class _Run:
                 pos=int(problem.robot_start[i]), battery=spec.battery,
                 periods=sorted(spec.unavailable), faults=sorted(spec.faults)))
         self.heap: list[tuple[float, int]] = [(r.t, r.index) for r in self.robots]
+        if self.multi and n:
+            self.heap.append((self.pw0_l[self.order[0]] - self.lookahead, -1))
         heapq.heapify(self.heap)
         self.idle: list[int] = []
         self.holders: dict[int, list[list[Any]]] = {}
@@ -225,6 +266,27 @@ class _Run:
         if self.buckets[q][0][2] == j:
             self._refresh(q)
         self.stranded.pop(j, None)
+        if self.sleeping:
+            self._nudge(j)
+
+    def _due(self, j: int) -> float:
+        """Latest time a robot beside job ``j``'s pickup should set off for it."""
+        q = self.pick_l[j]
+        latest = min(self.cur_pw1[j], self.dw1_l[j] - self.s - float(self.T[q, self.del_l[j]]))
+        if not math.isfinite(latest):  # no deadline: due once its window opens
+            return self.pw0_l[j] - self.span
+        return latest - self.sr.margin_s - self.span - self.sr.priority_s * float(self.prio[j])
+
+    def _nudge(self, j: int) -> None:
+        """Wake sleeping robots earlier if the new job ``j`` falls due before them."""
+        due = self._due(j)
+        q = self.pick_l[j]
+        for r, since in list(self.sleeping.items()):
+            robot = self.robots[r]
+            wake = max(since, due + float(self.T[robot.pos, q]))
+            if wake < robot.t:
+                robot.t = wake
+                heapq.heappush(self.heap, (wake, r))
 
     def _refresh(self, q: int) -> None:
         bucket = self.buckets[q]
@@ -232,10 +294,14 @@ class _Run:
             self.hps[q] = self.hpe[q] = self.hde[q] = INF
             self.hds[q] = self.hprio[q] = self.hpay[q] = 0.0
             self.hjob[q] = -1
+            self.hdel[q] = q
+            self.hdue[q] = INF
             return
         j = bucket[0][2]
         d = self.del_l[j]
         self.hjob[q] = j
+        self.hdel[q] = d
+        self.hdue[q] = self._due(j)
         self.hps[q] = self.pw0_l[j]
         self.hpe[q] = self.cur_pw1[j]
         self.hds[q] = self.dw0_l[j]
@@ -302,6 +368,11 @@ class _Run:
         robot.load_kg = 0.0
         if self.idle:
             self._wake(at)
+        for r, since in list(self.sleeping.items()):
+            other = self.robots[r]
+            if other.t > at:
+                other.t = max(at, since)
+                heapq.heappush(self.heap, (other.t, r))
 
     # ------------------------------------------------------------------ the loop
 
@@ -315,14 +386,24 @@ class _Run:
         while self.heap and guard > 0:
             guard -= 1
             t, r = heapq.heappop(self.heap)
+            if r < 0:  # multi-item mode: the next jobs are released
+                self._release(t + self.lookahead)
+                if self.ptr < self.n:
+                    heapq.heappush(self.heap, (max(t, self.pw0_l[self.order[self.ptr]]
+                                                   - self.lookahead), -1))
+                continue
             robot = self.robots[r]
             if robot.dead or t != robot.t:
                 continue
-            self._release(t + self.lookahead)
+            self.sleeping.pop(r, None)
+            if not self.multi:  # multi-item mode releases by its own event
+                self._release(t + self.lookahead)
             if self._unavailable(robot):
                 continue
             if not self._step(robot):
-                if self.ptr < self.n:
+                if self.multi:
+                    self.idle.append(r)
+                elif self.ptr < self.n:
                     robot.t = max(robot.t, self.pw0_l[self.order[self.ptr]] - self.lookahead)
                     heapq.heappush(self.heap, (robot.t, r))
                 else:
@@ -396,6 +477,8 @@ class _Run:
 
     def _step(self, robot: _Robot) -> bool:
         """Decide and commit one stop; False if the robot has nothing to do."""
+        if self.multi:
+            return self._step_multi(robot)
         sr, s, spec = self.sr, self.s, robot.spec
         t, pos = robot.t, robot.pos
         row = self.T[pos]
@@ -490,6 +573,130 @@ class _Run:
             self._hold(j, self.labels[q], arrive)
         return True
 
+    def _step_multi(self, robot: _Robot) -> bool:
+        """Multi-item shortest remain: the nearest feasible next event, or sleep till due.
+
+        On board: the candidates are the deliveries of what it carries and the head job
+        of every pickup place that fits (slots, payload), whose window opens within
+        ``max_wait_s`` and whose pickup keeps every on-board delivery in its window; the
+        score is the travel to the event plus ``batch_weight`` x the travel its delivery
+        adds (from the nearest delivery already planned), plus the lateness penalty.
+        Empty: the robot sets off only when a job falls due (its latest start, less
+        ``margin_s`` and the building's span, plus the robot's own distance, so the
+        nearest free robot wakes first); until then it sleeps and more jobs gather.
+        """
+        sr, s, spec = self.sr, self.s, robot.spec
+        t, pos = robot.t, robot.pos
+        row = self.T[pos]
+        limit = robot.periods[0][0] if robot.periods else INF
+        drain = spec.drain_per_s
+        budget = robot.battery - spec.reserve
+        # Skip the battery forecast when no stop of the building could break it.
+        use_battery = self.charger >= 0 and drain * self.worst_leg_s > budget
+        W = sr.lateness_weight
+        best_score, best = INF, None
+        battery_blocked = False
+        onboard = robot.onboard
+        for j in onboard:
+            d = self.del_l[j]
+            arrive = max(t + row[d], self.dw0_l[j])
+            dep = arrive + s
+            if dep > limit:
+                continue
+            if use_battery and drain * (row[d] + s + self.to_charger_l[d]) > budget:
+                battery_blocked = True
+                continue
+            late = max(0.0, arrive - self.dw1_l[j])
+            score = float(row[d]) + W * late
+            if score < best_score:
+                best_score, best = score, ("delivery", j, d, arrive, late)
+        if len(onboard) < spec.slots and self.waiting > 0:
+            free = spec.capacity_kg - robot.load_kg
+            if onboard:
+                go = t + row
+                arrive = np.maximum(go, self.hps)
+                fin = None
+                ok = arrive - go <= sr.max_wait_s  # also False where no job waits
+                dks = [self.del_l[k] for k in onboard]
+                # Keep every on-board delivery that can still be on time, on time.
+                for k, dk in zip(onboard, dks, strict=True):
+                    closes = self.dw1_l[k] - s
+                    if t + row[dk] <= closes + s:
+                        ok &= arrive + self.TT[dk] <= closes
+                extra = self.hbase - s
+                for dk in dks:
+                    extra = np.minimum(extra, self.T[dk].take(self.hdel))
+                score = row + sr.batch_weight * extra
+            else:
+                score = self.hdue + row  # when each head job falls due for this robot
+                ok = np.isfinite(score)
+                arrive = fin = None
+            if free < self.max_pay:
+                ok &= self.hpay <= free
+            if limit < INF or use_battery:
+                if arrive is None:
+                    arrive = np.maximum(t + row, self.hps)
+                if fin is None:
+                    fin = np.maximum(arrive + self.hbase, self.hds)
+                if limit < INF:
+                    ok &= fin + s <= limit
+                if use_battery:
+                    over = drain * (row + self.hbase + s + self.hch) > budget
+                    if (over & ok).any():
+                        battery_blocked = True
+                    ok &= ~over
+            score = np.where(ok, score, INF)
+            q = int(np.argmin(score))
+            value = float(score[q])
+            if math.isfinite(value):
+                at = max(t + float(row[q]), float(self.hps[q]))
+                pick = ("pickup", self.hjob[q], q, at, max(0.0, at - float(self.hpe[q])))
+                if onboard:
+                    if value < best_score:
+                        best_score, best = value, pick
+                elif value > t:  # nothing due yet: sleep, more jobs gather
+                    self.sleeping[robot.index] = t
+                    robot.t = value
+                    return True
+                else:
+                    best = pick
+        if best is None:
+            if battery_blocked and self.charger >= 0 and (
+                    robot.pos != self.charger or robot.battery < 1.0 - 1e-9):
+                self._go_charge(robot)
+                return True
+            if limit < INF and (onboard or self.waiting > 0):
+                robot.t = max(t, limit)  # wait for the period, then hand over
+                return True
+            if onboard:
+                self._hand_over(robot, t, "cannot deliver")
+            return False
+        return self._commit(robot, best)
+
+    def _commit(self, robot: _Robot, best: tuple[str, int, int, float, float]) -> bool:
+        """Drive to the chosen stop and book it."""
+        kind, j, q, arrive, late = best
+        spec, s = robot.spec, self.s
+        if kind == "pickup" and self.sr.explain:
+            self._explain(robot, j, q)
+        leg = float(self.T[robot.pos, q])
+        robot.travel_s += leg
+        dep = arrive + s
+        robot.battery -= spec.drain_per_s * (leg + s)
+        robot.stops.append(Stop(kind, self.ids[j], self.labels[q], arrive, dep, late))
+        robot.pos = q
+        robot.t = dep
+        if kind == "pickup":
+            self._pop_head(q)
+            robot.onboard.append(j)
+            robot.load_kg += self.pay_l[j]
+            self._hold(j, spec.name, arrive)
+        else:
+            robot.onboard.remove(j)
+            robot.load_kg -= self.pay_l[j]
+            self._hold(j, self.labels[q], arrive)
+        return True
+
     def _any_waiting(self) -> bool:
         return self.waiting > 0
 
@@ -551,6 +758,9 @@ class _Run:
         others = [(terms, name) for terms, name in others if math.isfinite(terms["cost"])]
         others.sort(key=lambda x: x[0]["cost"])
         entry: dict[str, Any] = {"robot": robot.spec.name, "terms": chosen, "next_best": None}
+        if self.multi:
+            entry["rule"] = ("multi-item: the nearest feasible next event while carrying; "
+                             "an empty robot sets off when a job falls due, nearest first")
         if others:
             terms, name = others[0]
             entry["next_best"] = {"robot": name, "terms": terms}

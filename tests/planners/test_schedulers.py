@@ -200,3 +200,21 @@ def test_ortools_missing_gives_one_line(monkeypatch, context: PlanningContext) -
         OrToolsScheduler().schedule([], default_robots(1), context=context)
     assert "pip install 'ariadne-executive[ortools]'" in str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_multi_item_batches_within_slots_and_serves_open_jobs(context: PlanningContext) -> None:
+    jobs = generate_jobs(context.building, count=60, seed=5)
+    jobs.append(Job(id="open", pickup="C3-T39", delivery="C1-T27"))  # no windows at all
+    problem = context.problem(jobs, default_robots(3))
+    schedule = ShortestRemainScheduler(preemptive=True).solve(problem)
+    assert schedule.assigned_ids() == {j.id for j in jobs}
+    most = 0
+    for stops in schedule.stops.values():
+        carried = 0
+        for s in stops:
+            carried += {"pickup": 1, "delivery": -1}.get(s.kind, 0)
+            assert carried <= 3  # RobotSpec.slots
+            most = max(most, carried)
+    assert most >= 2  # it does carry several items on one tour
+    single = ShortestRemainScheduler().solve(problem)
+    assert schedule.travel_s < single.travel_s
