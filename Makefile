@@ -24,6 +24,7 @@ demo: $(STAMP)
 	@echo "exports written to $(OUT)/robobench/"
 
 test: $(STAMP)
+	bash scripts/install-system-deps
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 

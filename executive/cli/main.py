@@ -14,7 +14,16 @@ from typing import Annotated
 import typer
 
 from executive import __version__
-from executive.cli import bench, building, mission, plan, plugins_cmd, scan_features, scans
+from executive.cli import (
+    bench,
+    building,
+    fleet,
+    mission,
+    plan,
+    plugins_cmd,
+    scan_features,
+    scans,
+)
 from executive.errors import AriadneError, ConfigError, ConfigErrors
 from executive.logs import close_logging, configure_logging
 
@@ -33,6 +42,8 @@ scan_features.register(scans.app)
 app.add_typer(scans.app, name="scans")
 app.command("plugins")(plugins_cmd.plugins)
 app.command("bench")(bench.bench)
+app.command("server")(fleet.server)
+app.command("robot")(fleet.robot)
 
 
 def _version(value: bool) -> None:

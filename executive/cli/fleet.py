@@ -1,0 +1,84 @@
+"""``ariadne server``: the mission server (jobs, HTTP API, web pages, dispatch over a bus).
+
+The lead mounts :func:`server` as ``ariadne server``. ``ariadne robot`` (the executive on a
+robot speaking VDA 5050) is not built yet: :func:`robot` raises NotBuiltError.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from executive.errors import ConfigError, NotBuiltError, UserError
+
+
+def _schedules(folder: Path | None) -> list:
+    from executive.missions.schedules import is_schedule, load_schedule
+
+    if folder is None:
+        return []
+    if not folder.is_dir():
+        raise ConfigError("schedules folder does not exist", path=folder)
+    return [load_schedule(p) for p in sorted(folder.glob("*.yaml")) if is_schedule(p)]
+
+
+def server(
+    db: Annotated[Path, typer.Option("--db", help="SQLite job database (created if missing).")],
+    port: Annotated[int, typer.Option("--port", help="HTTP port on the host.")],
+    broker: Annotated[str | None, typer.Option(
+        "--broker", help="MQTT broker mqtt://host:port; without it, the in-process bus.")] = None,
+    token: Annotated[str | None, typer.Option(
+        "--token", help="Bearer token for writes (default: $ARIADNE_TOKEN, else random, "
+                        "printed once).")] = None,
+    building: Annotated[Path, typer.Option("--building", help="Building folder.")] = Path(
+        "buildings/robobench"),
+    host: Annotated[str, typer.Option("--host", help="HTTP address to bind.")] = "127.0.0.1",
+    schedules: Annotated[Path | None, typer.Option(
+        "--schedules", help="Folder of schedule files (default missions/schedules if it "
+                            "exists).")] = None,
+    timezone: Annotated[str, typer.Option("--timezone", help="Time zone of the schedules.")
+                        ] = "Europe/Berlin",
+    grace_s: Annotated[float, typer.Option(
+        "--grace-s", help="A run missed while the server was down is made at start-up if "
+                          "at most this old.")] = 900.0,
+    sim_robots: Annotated[int | None, typer.Option(
+        "--sim-robots", help="Simulated robots of the embedded fleet (in-process bus only; "
+                             "default 3).")] = None,
+    scheduler: Annotated[str, typer.Option("--scheduler", help="Job scheduler plugin.")
+                         ] = "shortest-remain",
+    robot_timeout_s: Annotated[float, typer.Option(
+        "--robot-timeout-s", help="A robot silent this long gives its job back.")] = 30.0,
+) -> None:
+    """Run the mission server: jobs in SQLite, HTTP API and web pages, dispatch over a bus."""
+    from executive.fleet.server import FleetServer, make_bus, new_token, serve
+    from executive.spatialdb import load_building
+
+    if not 0 < port < 65536:
+        raise UserError(f"--port {port} is not a TCP port")
+    if schedules is None and Path("missions/schedules").is_dir():
+        schedules = Path("missions/schedules")
+    write_token = token or os.environ.get("ARIADNE_TOKEN") or None
+    if write_token is None:
+        write_token = new_token()
+        typer.echo(f"ariadne server: write token {write_token}", err=True)
+    fleet = FleetServer(
+        db=db, building=load_building(building), bus=make_bus(broker), token=write_token,
+        scheduler=scheduler, schedules=_schedules(schedules), timezone=timezone,
+        grace_s=grace_s, sim_robots=(3 if sim_robots is None else sim_robots)
+        if broker is None else 0, robot_timeout_s=robot_timeout_s)
+    transport = f"mqtt {broker}" if broker else "in-process bus"
+    typer.echo(f"ariadne server: http://{host}:{port}/ ({transport})", err=True)
+    serve(fleet, host=host, port=port)
+
+
+def robot(
+    sim: Annotated[bool, typer.Option("--sim", help="Run on a simulated robot.")] = False,
+    serial: Annotated[str, typer.Option("--serial", help="VDA 5050 serial number.")] = "r1",
+    broker: Annotated[str, typer.Option("--broker", help="mqtt://host:port")] = "",
+) -> None:
+    """Run the executive on a robot speaking VDA 5050 over MQTT (not built yet)."""
+    raise NotBuiltError("ariadne robot is not built yet: the executive is not wired to "
+                        "VDA 5050 orders")

@@ -1,0 +1,334 @@
+"""Jobs persisted in SQLite: every state transition recorded, idempotency keys, crash-safe.
+
+The database is in WAL mode. ``synchronous=FULL`` is the default, and on purpose: a job is
+a promise to a person (their mail, their coffee), and the HTTP API answers ``201`` only
+after the commit. With WAL, ``NORMAL`` already survives a crash of the server process
+(``kill -9``: the WAL is in the operating system's cache), but an operating-system crash or
+power cut can lose the last commits; ``FULL`` syncs the WAL at each commit, so an accepted
+job survives those too. It costs one ``fsync`` per commit (a few milliseconds here), far
+below the rate at which a building submits jobs. ``synchronous="NORMAL"`` is accepted for
+bulk tools.
+
+Tables: ``jobs`` (the current state of each job, its idempotency key, hand-over place),
+``job_history`` (one row per transition, never updated) and ``meta`` (small key/value facts
+such as the last run of each schedule entry). Transitions follow
+:data:`executive.jobs.TRANSITIONS`; an illegal one raises
+:class:`~executive.errors.PlanningError` and changes nothing.
+
+One connection is shared by the server's threads under a lock; each public method is one
+transaction.
+"""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+import threading
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import structlog
+
+from executive.datatypes import Job, JobState
+from executive.errors import PlanningError, UserError
+from executive.jobs import TRANSITIONS
+
+log = structlog.get_logger()
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS jobs (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT,
+    id TEXT NOT NULL UNIQUE,
+    pickup TEXT NOT NULL,
+    delivery TEXT NOT NULL,
+    pickup_from_s REAL NOT NULL,
+    pickup_until_s REAL,
+    delivery_from_s REAL NOT NULL,
+    delivery_until_s REAL,
+    priority INTEGER NOT NULL DEFAULT 0,
+    payload_kg REAL NOT NULL DEFAULT 0,
+    source TEXT NOT NULL,
+    state TEXT NOT NULL,
+    robot TEXT,
+    reason TEXT,
+    handover_place TEXT,
+    idempotency_key TEXT UNIQUE,
+    created_at REAL NOT NULL,
+    updated_at REAL NOT NULL
+);
+CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state);
+CREATE TABLE IF NOT EXISTS job_history (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    job_id TEXT NOT NULL REFERENCES jobs(id),
+    at REAL NOT NULL,
+    source_state TEXT,
+    dest_state TEXT NOT NULL,
+    robot TEXT,
+    reason TEXT
+);
+CREATE INDEX IF NOT EXISTS job_history_job ON job_history(job_id);
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+"""
+
+_COLUMNS = ("id, pickup, delivery, pickup_from_s, pickup_until_s, delivery_from_s, "
+            "delivery_until_s, priority, payload_kg, source, state, robot, reason, "
+            "handover_place, created_at, updated_at")
+
+
+def _inf_to_null(value: float) -> float | None:
+    return None if math.isinf(value) else float(value)
+
+
+def _null_to_inf(value: float | None) -> float:
+    return math.inf if value is None else float(value)
+
+
+class JobStore:
+    """Jobs in an SQLite file (created if missing)."""
+
+    def __init__(self, path: str | Path, *, synchronous: str = "FULL",
+                 clock: Callable[[], float] = time.time) -> None:
+        if synchronous.upper() not in ("NORMAL", "FULL", "EXTRA"):
+            raise UserError(f"synchronous must be NORMAL, FULL or EXTRA, not {synchronous!r}")
+        self.path = Path(path)
+        self._clock = clock
+        self._lock = threading.Lock()
+        try:
+            self._db = sqlite3.connect(str(self.path), isolation_level=None,
+                                       check_same_thread=False, timeout=30.0)
+        except sqlite3.Error as error:
+            raise UserError(f"{self.path}: cannot open the job database ({error})") from None
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute(f"PRAGMA synchronous={synchronous.upper()}")
+        self._db.execute("PRAGMA foreign_keys=ON")
+        self._db.executescript(SCHEMA)
+
+    def close(self) -> None:
+        """Close the database."""
+        with self._lock:
+            self._db.close()
+
+    # ----------------------------------------------------------------- rows
+
+    @staticmethod
+    def _job(row: tuple[Any, ...]) -> Job:
+        return Job(id=row[0], pickup=row[1], delivery=row[2],
+                   pickup_window_s=(row[3], _null_to_inf(row[4])),
+                   delivery_window_s=(row[5], _null_to_inf(row[6])), priority=row[7],
+                   payload_kg=row[8], source=row[9], state=JobState(row[10]), robot=row[11],
+                   reason=row[12])
+
+    def _row(self, job_id: str) -> tuple[Any, ...]:
+        row = self._db.execute(f"SELECT {_COLUMNS} FROM jobs WHERE id = ?",
+                               (job_id,)).fetchone()
+        if row is None:
+            raise KeyError(job_id)
+        return row
+
+    # ----------------------------------------------------------------- writes
+
+    def submit(
+        self,
+        *,
+        pickup: str,
+        delivery: str,
+        pickup_window_s: tuple[float, float] = (0.0, math.inf),
+        delivery_window_s: tuple[float, float] = (0.0, math.inf),
+        priority: int = 0,
+        payload_kg: float = 0.0,
+        source: str = "api",
+        idempotency_key: str | None = None,
+        job_id: str | None = None,
+    ) -> tuple[Job, bool]:
+        """Store a new queued job; ``(job, created)``.
+
+        A second submission with the same ``idempotency_key`` stores nothing and returns the
+        first job with ``created=False``.
+        """
+        now = self._clock()
+        new_id = job_id or f"J{uuid.uuid4().hex[:12]}"
+        with self._lock:
+            if idempotency_key is not None:
+                row = self._db.execute(f"SELECT {_COLUMNS} FROM jobs WHERE idempotency_key = ?",
+                                       (idempotency_key,)).fetchone()
+                if row is not None:
+                    return self._job(row), False
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                self._db.execute(
+                    "INSERT INTO jobs (id, pickup, delivery, pickup_from_s, pickup_until_s, "
+                    "delivery_from_s, delivery_until_s, priority, payload_kg, source, state, "
+                    "idempotency_key, created_at, updated_at) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    (new_id, pickup, delivery, float(pickup_window_s[0]),
+                     _inf_to_null(pickup_window_s[1]), float(delivery_window_s[0]),
+                     _inf_to_null(delivery_window_s[1]), int(priority), float(payload_kg),
+                     source, str(JobState.QUEUED), idempotency_key, now, now))
+                self._db.execute(
+                    "INSERT INTO job_history (job_id, at, source_state, dest_state, reason) "
+                    "VALUES (?, ?, NULL, ?, ?)", (new_id, now, str(JobState.QUEUED), source))
+                self._db.execute("COMMIT")
+            except sqlite3.IntegrityError:
+                self._db.execute("ROLLBACK")
+                raise PlanningError(f"job {new_id!r} is already in the store") from None
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            job = self._job(self._row(new_id))
+        log.info("job_submitted", layer="fleet", job=new_id, source=source)
+        return job, True
+
+    def transition(self, job_id: str, dest: JobState, *, robot: str | None = None,
+                   reason: str | None = None, handover_place: str | None = None) -> Job:
+        """Move ``job_id`` to ``dest`` (recorded in the history); PlanningError if illegal.
+
+        Picked up and delivered keep the robot unless one is given; other states take
+        ``robot`` as given (``None`` frees the job). ``handover_place`` is kept until the
+        job is picked up again.
+        """
+        now = self._clock()
+        with self._lock:
+            try:
+                job = self._job(self._row(job_id))
+            except KeyError:
+                raise PlanningError(f"no job {job_id!r} in the store") from None
+            if dest not in TRANSITIONS[job.state]:
+                raise PlanningError(f"job {job_id!r} cannot go from {job.state} to {dest}")
+            if dest is JobState.FAILED and not reason:
+                raise PlanningError(f"job {job_id!r}: a failure needs a reason")
+            keep = robot if robot is not None else (
+                job.robot if dest in (JobState.PICKED_UP, JobState.DELIVERED) else None)
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                if handover_place is not None:
+                    self._db.execute("UPDATE jobs SET handover_place = ? WHERE id = ?",
+                                     (handover_place, job_id))
+                elif dest is JobState.PICKED_UP:
+                    self._db.execute("UPDATE jobs SET handover_place = NULL WHERE id = ?",
+                                     (job_id,))
+                self._db.execute(
+                    "UPDATE jobs SET state = ?, robot = ?, reason = ?, updated_at = ? "
+                    "WHERE id = ?", (str(dest), keep, reason, now, job_id))
+                self._db.execute(
+                    "INSERT INTO job_history (job_id, at, source_state, dest_state, robot, "
+                    "reason) VALUES (?, ?, ?, ?, ?, ?)",
+                    (job_id, now, str(job.state), str(dest), keep, reason))
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+        log.info("job_transition", layer="fleet", job=job_id, source=str(job.state),
+                 dest=str(dest), robot=keep)
+        return replace(job, state=dest, robot=keep, reason=reason)
+
+    # ----------------------------------------------------------------- reads
+
+    def get(self, job_id: str) -> Job:
+        """The job ``job_id``; KeyError if unknown."""
+        with self._lock:
+            return self._job(self._row(job_id))
+
+    def record(self, job_id: str) -> dict[str, Any]:
+        """The job as a JSON-ready dict with its times, hand-over place and history."""
+        with self._lock:
+            row = self._row(job_id)
+            history = self._db.execute(
+                "SELECT at, source_state, dest_state, robot, reason FROM job_history "
+                "WHERE job_id = ? ORDER BY id", (job_id,)).fetchall()
+        out = job_json(self._job(row), created_at=row[14], updated_at=row[15],
+                       handover_place=row[13])
+        out["history"] = [{"at": at, "from": src, "to": dst, "robot": rob, "reason": why}
+                          for at, src, dst, rob, why in history]
+        return out
+
+    def handover_place(self, job_id: str) -> str | None:
+        """Where the job's item was left by a robot that dropped out, if anywhere."""
+        with self._lock:
+            return self._row(job_id)[13]
+
+    def jobs(self, state: JobState | None = None, *, limit: int | None = None,
+             offset: int = 0) -> list[Job]:
+        """Jobs in submission order (optionally only those in ``state``)."""
+        sql = f"SELECT {_COLUMNS} FROM jobs"
+        args: list[Any] = []
+        if state is not None:
+            sql += " WHERE state = ?"
+            args.append(str(state))
+        sql += " ORDER BY seq"
+        if limit is not None:
+            sql += " LIMIT ? OFFSET ?"
+            args += [int(limit), int(offset)]
+        with self._lock:
+            return [self._job(r) for r in self._db.execute(sql, args).fetchall()]
+
+    def records(self, state: JobState | None = None, *, limit: int | None = None,
+                offset: int = 0) -> list[dict[str, Any]]:
+        """Like :meth:`jobs`, as JSON-ready dicts with times (no history)."""
+        sql = f"SELECT {_COLUMNS} FROM jobs"
+        args: list[Any] = []
+        if state is not None:
+            sql += " WHERE state = ?"
+            args.append(str(state))
+        sql += " ORDER BY seq"
+        if limit is not None:
+            sql += " LIMIT ? OFFSET ?"
+            args += [int(limit), int(offset)]
+        with self._lock:
+            rows = self._db.execute(sql, args).fetchall()
+        return [job_json(self._job(r), created_at=r[14], updated_at=r[15],
+                         handover_place=r[13]) for r in rows]
+
+    def history(self, job_id: str) -> list[tuple[str | None, str, str | None, str | None]]:
+        """``(from, to, robot, reason)`` of every transition of ``job_id``, oldest first."""
+        with self._lock:
+            rows = self._db.execute(
+                "SELECT source_state, dest_state, robot, reason FROM job_history "
+                "WHERE job_id = ? ORDER BY id", (job_id,)).fetchall()
+        return [tuple(r) for r in rows]  # type: ignore[misc]
+
+    def counts(self) -> dict[str, int]:
+        """Number of jobs per state (every state listed)."""
+        out = {str(s): 0 for s in JobState}
+        with self._lock:
+            for state, n in self._db.execute("SELECT state, COUNT(*) FROM jobs GROUP BY state"):
+                out[state] = n
+        return out
+
+    def __len__(self) -> int:
+        with self._lock:
+            return int(self._db.execute("SELECT COUNT(*) FROM jobs").fetchone()[0])
+
+    # ----------------------------------------------------------------- meta
+
+    def get_meta(self, key: str) -> str | None:
+        """A stored fact, ``None`` if absent."""
+        with self._lock:
+            row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return None if row is None else str(row[0])
+
+    def set_meta(self, key: str, value: str) -> None:
+        """Store a fact (one transaction)."""
+        with self._lock:
+            self._db.execute("INSERT INTO meta (key, value) VALUES (?, ?) ON CONFLICT(key) "
+                             "DO UPDATE SET value = excluded.value", (key, value))
+
+
+def _window(window: tuple[float, float]) -> list[float | None]:
+    return [window[0], None if math.isinf(window[1]) else window[1]]
+
+
+def job_json(job: Job, **extra: Any) -> dict[str, Any]:
+    """A job as the API shows it (windows in seconds of the day; ``null`` = open end)."""
+    out: dict[str, Any] = {
+        "id": job.id, "pickup": job.pickup, "delivery": job.delivery,
+        "pickup_window_s": _window(job.pickup_window_s),
+        "delivery_window_s": _window(job.delivery_window_s),
+        "priority": job.priority, "payload_kg": job.payload_kg, "source": job.source,
+        "state": str(job.state), "robot": job.robot, "reason": job.reason,
+    }
+    out.update(extra)
+    return out

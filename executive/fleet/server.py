@@ -1,0 +1,281 @@
+"""The mission server: job store + bus + dispatcher + schedules + HTTP (``ariadne server``).
+
+:class:`FleetServer` wires the parts; :mod:`executive.fleet.api` makes the FastAPI app of
+it; :func:`serve` runs it with uvicorn until interrupted. Without a broker URL the server
+uses the in-process bus and, when ``sim_robots`` > 0, its own kinematic VDA 5050 fleet and
+simulated door and elevator controllers on that bus (the embedded default).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import secrets
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+from zoneinfo import ZoneInfo
+
+import structlog
+
+from executive.datatypes import Job
+from executive.errors import PlanningError, UserError
+from executive.fleet.bus import InProcessBus, MessageBus, MqttBus
+from executive.fleet.dispatch import FleetDispatcher
+from executive.fleet.jobstore import JobStore, job_json
+from executive.fleet.schedules import ScheduleRunner
+from executive.fleet.vdarobot import KinematicVdaRobot, run_robots
+from executive.pluginmanager import load_catalog
+from executive.spatialdb import Building, floor_geometry
+
+log = structlog.get_logger()
+
+
+class StreamHub:
+    """Fans dispatcher events out to the SSE clients (asyncio queues, any thread in)."""
+
+    def __init__(self, *, max_queue: int = 2000) -> None:
+        self._clients: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue[Any]]] = set()
+        self._lock = threading.Lock()
+        self.max_queue = max_queue
+
+    def add(self) -> tuple[asyncio.AbstractEventLoop, asyncio.Queue[Any]]:
+        """Register the calling coroutine's client; returns its handle."""
+        handle = (asyncio.get_running_loop(), asyncio.Queue(self.max_queue))
+        with self._lock:
+            self._clients.add(handle)
+        return handle
+
+    def remove(self, handle: tuple[asyncio.AbstractEventLoop, asyncio.Queue[Any]]) -> None:
+        """Forget a client."""
+        with self._lock:
+            self._clients.discard(handle)
+
+    def publish(self, kind: str, data: dict[str, Any]) -> None:
+        """Queue ``(kind, data)`` for every client (dropped for a client that lags)."""
+        with self._lock:
+            clients = list(self._clients)
+        for loop, queue in clients:
+            try:
+                loop.call_soon_threadsafe(_put, queue, (kind, data))
+            except RuntimeError:  # loop closed
+                self.remove((loop, queue))
+
+    @property
+    def clients(self) -> int:
+        """Connected SSE clients."""
+        return len(self._clients)
+
+
+def _put(queue: asyncio.Queue[Any], item: Any) -> None:
+    if queue.full():
+        queue.get_nowait()
+    queue.put_nowait(item)
+
+
+class FleetServer:
+    """Everything ``ariadne server`` runs, without the HTTP transport."""
+
+    def __init__(
+        self,
+        *,
+        db: str | Path,
+        building: Building,
+        bus: MessageBus,
+        token: str,
+        scheduler: str = "shortest-remain",
+        schedules: Sequence[Any] = (),
+        timezone: str = "Europe/Berlin",
+        grace_s: float = 900.0,
+        sim_robots: int = 0,
+        robot_timeout_s: float = 30.0,
+        synchronous: str = "FULL",
+    ) -> None:
+        if not token:
+            raise UserError("the server needs a non-empty token")
+        self.token = token
+        self.building = building
+        self.bus = bus
+        self.catalog = load_catalog()
+        self.store = JobStore(db, synchronous=synchronous)
+        self.hub = StreamHub()
+        self.dispatcher = FleetDispatcher(store=self.store, bus=bus, building=building,
+                                          catalog=self.catalog, scheduler=scheduler,
+                                          robot_timeout_s=robot_timeout_s)
+        self.dispatcher.listeners.append(self.hub.publish)
+        try:
+            tz = ZoneInfo(timezone)
+        except Exception:
+            raise UserError(f"unknown time zone {timezone!r}") from None
+        self.schedules = ScheduleRunner(store=self.store, schedules=schedules, tz=tz,
+                                        grace_s=grace_s, submit=self.submit)
+        self.sim_robots = sim_robots
+        self._fleet: list[KinematicVdaRobot] = []
+        self._devices: list[Any] = []
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._plans: dict[int, bytes] = {}
+        self._plan_lock = threading.Lock()
+        self._tracks: dict[int, str] = {}
+        self.started_s = time.time()
+
+    # ----------------------------------------------------------------- lifecycle
+
+    def start(self) -> None:
+        """Connect the bus, start dispatching, schedules and (embedded) the simulated fleet."""
+        self.bus.connect()
+        self.dispatcher.start()
+        if isinstance(self.bus, InProcessBus) and self.sim_robots > 0:
+            self._start_embedded_fleet()
+        self.schedules.tick()
+        thread = threading.Thread(target=self._schedule_loop, name="schedules", daemon=True)
+        thread.start()
+        self._threads.append(thread)
+        log.info("server_started", layer="fleet", jobs=len(self.store),
+                 bus=type(self.bus).__name__)
+
+    def _schedule_loop(self) -> None:
+        while not self._stop.wait(20.0):
+            try:
+                self.schedules.tick()
+            except Exception as error:
+                log.error("schedule_failed", layer="fleet", error=type(error).__name__)
+
+    def _start_embedded_fleet(self) -> None:
+        device_types = [self.catalog.get("device", n) for n in ("mqtt_door", "mqtt_elevator")]
+        assert isinstance(self.bus, InProcessBus)
+        for cls in device_types:
+            for device in cls.for_building(self.building, self.bus.client()):
+                device.start()
+                self._devices.append(device)
+        names, table = self.dispatcher._places
+        for i in range(self.sim_robots):
+            floor, x, y = table[i % len(table)] if len(table) else (0, 0.0, 0.0)
+            robot = KinematicVdaRobot(serial=f"sim{i + 1}", bus=self.bus.client(),
+                                      start=(float(x), float(y), int(floor)), speed_mps=1.2)
+            robot.connect()
+            self._fleet.append(robot)
+        thread = threading.Thread(target=run_robots, args=(self._fleet,),
+                                  kwargs={"clock": time.monotonic, "stop": self._stop},
+                                  name="embedded-fleet", daemon=True)
+        thread.start()
+        self._threads.append(thread)
+
+    def stop(self) -> None:
+        """Stop the threads and close the bus and the store."""
+        self._stop.set()
+        self.dispatcher.stop()
+        for device in self._devices:
+            stop = getattr(device, "stop", None)
+            if stop:
+                stop()
+        self.bus.close()
+        self.store.close()
+
+    # ----------------------------------------------------------------- jobs
+
+    def submit(self, *, pickup: str, delivery: str,
+               pickup_window_s: tuple[float, float] = (0.0, math.inf),
+               delivery_window_s: tuple[float, float] = (0.0, math.inf), priority: int = 0,
+               payload_kg: float = 0.0, source: str = "api",
+               idempotency_key: str | None = None) -> tuple[Job, bool]:
+        """Check the places, store the job, tell the listeners, wake the dispatcher."""
+        for what, name in (("pickup", pickup), ("delivery", delivery)):
+            try:
+                self.building.find_place(name)
+            except PlanningError as error:
+                raise UserError(f"{what}: {error}") from None
+        job, created = self.store.submit(
+            pickup=pickup, delivery=delivery, pickup_window_s=pickup_window_s,
+            delivery_window_s=delivery_window_s, priority=priority, payload_kg=payload_kg,
+            source=source, idempotency_key=idempotency_key)
+        if created:
+            self.hub.publish("job", job_json(job))
+            self.dispatcher.poke()
+        return job, created
+
+    # ----------------------------------------------------------------- building views
+
+    def places(self) -> dict[str, Any]:
+        """Offices and persons a transport form may offer (no codes, no phone numbers)."""
+        offices = [{"designator": d, "usage": o.usage, "floor": self.building.level_of(c)}
+                   for d, (c, o) in sorted(self.building.offices_by_designator.items())]
+        persons = []
+        if self.building.persons is not None:
+            persons = [{"name": p.display_name, "door": p.door}
+                       for p in self.building.persons if p.door]
+        return {"offices": offices, "persons": persons}
+
+    def floor_plan_svg(self, level: int) -> bytes:
+        """The ``svg`` exporter's floor plan of ``level`` (made once, then cached)."""
+        if not 0 <= level < len(self.building.levels):
+            raise KeyError(level)
+        with self._plan_lock:
+            if not self._plans:
+                exporter = self.catalog.get("exporter", "svg")()
+                with tempfile.TemporaryDirectory(prefix="ariadne-plans-") as folder:
+                    for k, path in enumerate(exporter.export(self.building, Path(folder))):
+                        self._plans[k] = Path(path).read_bytes()
+            return self._plans[level]
+
+    def track_svg(self, level: int) -> str:
+        """A light SVG of ``level`` in world metres (viewBox), for the live tracking view.
+
+        The ``<g id="world">`` group flips y, so a child at ``(x, y)`` sits at world metres;
+        robots and paths are drawn into ``<g id="robots">`` by the page's script.
+        """
+        if not 0 <= level < len(self.building.levels):
+            raise KeyError(level)
+        if level in self._tracks:
+            return self._tracks[level]
+        g = floor_geometry(self.building, level)
+        x0, y0, x1, y1 = g.bounds
+        pad = 2.0
+        w, h = (x1 - x0) + 2 * pad, (y1 - y0) + 2 * pad
+        parts = [f'<svg xmlns="http://www.w3.org/2000/svg" id="plan-{level}" '
+                 f'viewBox="{x0 - pad:.2f} {-(y1 + pad):.2f} {w:.2f} {h:.2f}" '
+                 f'data-level="{level}" class="plan">',
+                 '<g id="world" transform="scale(1,-1)">']
+        for poly in g.corridor_outlines:
+            pts = " ".join(f"{px:.2f},{py:.2f}" for px, py in poly)
+            parts.append(f'<polygon points="{pts}" class="corridor"/>')
+        for designator, poly in zip(g.office_designators, g.office_polygons, strict=False):
+            pts = " ".join(f"{px:.2f},{py:.2f}" for px, py in poly)
+            parts.append(f'<polygon points="{pts}" class="room"><title>{designator}</title>'
+                         f'</polygon>')
+        for (ax, ay, bx, by), kind in zip(g.segments, g.kinds, strict=False):
+            parts.append(f'<line x1="{ax:.2f}" y1="{ay:.2f}" x2="{bx:.2f}" y2="{by:.2f}" '
+                         f'class="seg k{int(kind)}"/>')
+        parts.append('<g id="paths"></g><g id="robots"></g></g></svg>')
+        self._tracks[level] = "".join(parts)
+        return self._tracks[level]
+
+
+def serve(server: FleetServer, *, host: str = "127.0.0.1", port: int = 8080) -> None:
+    """Run ``server`` over HTTP with uvicorn until interrupted."""
+    import uvicorn
+
+    from executive.fleet.api import create_app
+
+    server.start()
+    try:
+        config = uvicorn.Config(create_app(server), host=host, port=port, log_level="warning",
+                                access_log=False, lifespan="off")
+        uvicorn.Server(config).run()
+    finally:
+        server.stop()
+
+
+def make_bus(broker: str | None, *, client_id: str | None = None) -> MessageBus:
+    """The in-process bus for ``None``, an :class:`MqttBus` for ``mqtt://host:port``."""
+    if broker is None:
+        return InProcessBus()
+    return MqttBus(broker, client_id=client_id)
+
+
+def new_token() -> str:
+    """A random write token."""
+    return secrets.token_urlsafe(24)

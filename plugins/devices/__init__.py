@@ -1,0 +1,1 @@
+"""Building devices on the network: door and elevator controllers speaking MQTT."""
