@@ -23,6 +23,7 @@ from executive.cli import (
     plugins_cmd,
     scan_features,
     scans,
+    survey,
 )
 from executive.errors import AriadneError, ConfigError, ConfigErrors
 from executive.logs import close_logging, configure_logging
@@ -35,6 +36,7 @@ app = typer.Typer(
     add_completion=False,
 )
 building.app.command("route")(plan.route_command)
+building.app.command("survey")(survey.survey_command)
 app.add_typer(building.app, name="building")
 app.add_typer(plan.app, name="plan")
 app.add_typer(mission.app, name="mission")
