@@ -1,28 +1,40 @@
 """The fuzzy navigator and the heading PID: features + fuzzy state variables -> (v, omega).
 
 A PID follows ROCO's navigation orientation (the paper: "there is no need to consider the
-distance from the wall"); a small Sugeno-style fuzzy rule base adds the keep-right
-correction (0.5 m from the right wall), obstacle avoidance by side, and sets the speed from
-the obstacle distance, the heading error, the distance to the target and the fuzzy state
-variables (``slow``, ``centre``, ``stop_at`` with their strengths). The zone verdict caps the
-result: slow in the warning zone (its speed limit), stop in the protection zone. Max speed
-0.8 m/s.
+distance from the wall"); two zero-order Sugeno rule bases, evaluated with simpful, add the
+keep-right correction (0.5 m from the right wall) and obstacle avoidance by side, and set the
+speed from the obstacle distance, the heading error and the distance to the target; the fuzzy
+state variables (``slow``, ``centre`` with their strengths) then scale the speed and move the
+keep-right line. The zone verdict caps the result: slow in the warning zone (its speed
+limit), stop in the protection zone. Max speed 0.8 m/s.
 
-Library evaluation (one 2-input, 3-rule speed inference, median on the shared 2-core box):
-scikit-fuzzy ``ControlSystemSimulation`` 0.046 ms, simpful Sugeno 0.036 ms, this core
-0.055 ms per rule base. Neither library is too slow for the 1 ms cycle, so by the issue's
-rule this core is not justified by speed; it stays for now because it needs no extra
-dependency (scikit-fuzzy's control API also pulls in networkx). Swapping in simpful is an
-open decision for the lead. The core evaluates each input's trapezoid table with numpy,
-fires rules with min and defuzzifies by the weighted average of singleton outputs.
+Library choice (issue 6: "evaluate scikit-fuzzy and simpful first; an own core only if they
+are too slow for the cycle"), measured with this navigator's full rule base — speed (3 inputs,
+6 rules) + steering (3 inputs, 7 rules), i.e. one navigator cycle — over 2000 random inputs on
+the shared 2-core box (load ~4), per cycle:
+
+==============================  ===========  =========================================
+implementation                  median (ms)  note
+==============================  ===========  =========================================
+scikit-fuzzy 0.5 control API    17 - 20      Mamdani + centroid over a sampled universe
+simpful 2.12 Sugeno             0.31 - 0.34  same results as the own core (< 1e-15)
+own numpy core (removed)        0.14 - 0.16
+==============================  ===========  =========================================
+
+With simpful the whole executive cycle (``ariadne bench executive``) stays well inside the
+budget (cycle median 0.44 - 0.66 ms vs <= 1 ms), so by the issue's rule an own core is not
+justified and simpful is used; scikit-fuzzy (17 ms per cycle) does not fit. See
+``docs/executive.md`` for the table and the benchmark figures.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 from collections.abc import Sequence
 
-import numpy as np
+import simpful
 
 from executive.datatypes import (
     Advice,
@@ -36,86 +48,98 @@ from executive.datatypes import (
 MAX_SPEED_MPS = 0.8
 KEEP_RIGHT_M = 0.5
 
-
-def trapezoid(x: np.ndarray, a: float, b: float, c: float, d: float) -> np.ndarray:
-    """Vectorised trapezoid membership (``a <= b <= c <= d``; infinite shoulders allowed)."""
-    x = np.asarray(x, dtype=np.float64)
-    rise = np.ones_like(x) if not math.isfinite(a) else np.clip(
-        (x - a) / max(b - a, 1e-12), 0.0, 1.0)
-    fall = np.ones_like(x) if not math.isfinite(d) else np.clip(
-        (d - x) / max(d - c, 1e-12), 0.0, 1.0)
-    return np.minimum(rise, fall)
+INF = math.inf
+Term = tuple[float, float, float, float]
 
 
-class RuleBase:
-    """Min-inference over term memberships, weighted-average defuzzification.
+class SugenoRules:
+    """A zero-order Sugeno rule base on simpful: trapezoid terms, AND = min, weighted average.
 
-    ``rules`` rows are ``(term index per input (-1 = any), output singleton)``.
+    ``inputs`` are ``(name, terms, low, high)``: trapezoids ``(a, b, c, d)`` (infinite
+    shoulders allowed; they are cut at the universe ``[low, high]``, and inputs are clamped
+    into it so a shoulder holds beyond the universe). ``rules`` rows are ``(term index per
+    input (-1 = any), output singleton)``. :meth:`infer` returns 0.0 when no rule fires.
     """
 
-    def __init__(self, inputs: Sequence[Sequence[tuple[float, float, float, float]]],
-                 rules: Sequence[tuple[Sequence[int], float]]) -> None:
-        self.inputs = [np.array(terms, dtype=np.float64) for terms in inputs]
-        self.antecedents = np.array([r[0] for r in rules], dtype=np.int64)
-        self.outputs = np.array([r[1] for r in rules], dtype=np.float64)
+    def __init__(self, inputs: Sequence[tuple[str, Sequence[Term], float, float]],
+                 rules: Sequence[tuple[Sequence[int], float]], *, output: str) -> None:
+        self.names = [name for name, *_ in inputs]
+        self.bounds = [(low, high) for _, _, low, high in inputs]
+        self.output = output
+        system = simpful.FuzzySystem(show_banner=False, verbose=False)
+        for name, terms, low, high in inputs:
+            sets = [simpful.FuzzySet(function=simpful.Trapezoidal_MF(
+                        *(min(max(v, low), high) for v in term)), term=f"t{i}")
+                    for i, term in enumerate(terms)]
+            system.add_linguistic_variable(
+                name, simpful.LinguisticVariable(sets, universe_of_discourse=[low, high]))
+        texts = []
+        with contextlib.redirect_stdout(io.StringIO()):  # simpful prints the model type
+            for k, (antecedent, value) in enumerate(rules):
+                system.set_crisp_output_value(f"o{k}", float(value))
+                conditions = [f"({self.names[i]} IS t{t})" for i, t in enumerate(antecedent)
+                              if t >= 0]
+                texts.append(f"IF {' AND '.join(conditions)} THEN ({output} IS o{k})")
+            system.add_rules(texts)
+        self.system = system
 
-    def memberships(self, values: Sequence[float]) -> list[np.ndarray]:
-        """Memberships of each input value in each of its terms (with a 1.0 for 'any')."""
-        out = []
-        for table, x in zip(self.inputs, values, strict=True):
-            a, b, c, d = table.T
-            with np.errstate(invalid="ignore", divide="ignore"):
-                rise = np.where(np.isfinite(a), np.clip((x - a) / np.maximum(b - a, 1e-12), 0, 1),
-                                1.0)
-                fall = np.where(np.isfinite(d), np.clip((d - x) / np.maximum(d - c, 1e-12), 0, 1),
-                                1.0)
-            out.append(np.append(np.minimum(rise, fall), 1.0))
-        return out
-
-    def infer(self, values: Sequence[float], default: float = 0.0) -> float:
-        """Crisp output for crisp ``values``; ``default`` when no rule fires."""
-        mu = self.memberships(values)
-        strengths = np.min(
-            np.stack([mu[i][self.antecedents[:, i]] for i in range(len(mu))]), axis=0)
-        total = float(strengths.sum())
-        if total <= 1e-12:
-            return default
-        return float(strengths @ self.outputs) / total
+    def infer(self, values: Sequence[float]) -> float:
+        """Crisp output for crisp ``values`` (one per input, clamped into its universe)."""
+        system = self.system
+        for name, (low, high), value in zip(self.names, self.bounds, values, strict=True):
+            system.set_variable(name, min(max(value, low), high))
+        return float(system.Sugeno_inference([self.output], ignore_warnings=True)[self.output])
 
 
-INF = math.inf
 # inputs of the speed rules: obstacle distance, |heading error|, distance to target
-_OBSTACLE = [(-INF, -INF, 0.6, 1.2), (0.6, 1.2, 2.0, 3.0), (2.0, 3.0, INF, INF)]  # near/mid/far
-_HEADING = [(-INF, -INF, 0.15, 0.4), (0.15, 0.4, INF, INF)]  # small/large (rad)
-_TARGET = [(-INF, -INF, 0.5, 1.5), (0.5, 1.5, 3.0, 5.0), (3.0, 5.0, INF, INF)]  # near/mid/far
+OBSTACLE_TERMS: list[Term] = [(-INF, -INF, 0.6, 1.2), (0.6, 1.2, 2.0, 3.0),
+                              (2.0, 3.0, INF, INF)]  # near / mid / far (m)
+HEADING_TERMS: list[Term] = [(-INF, -INF, 0.15, 0.4), (0.15, 0.4, INF, INF)]  # small/large
+TARGET_TERMS: list[Term] = [(-INF, -INF, 0.5, 1.5), (0.5, 1.5, 3.0, 5.0),
+                            (3.0, 5.0, INF, INF)]  # near / mid / far (m)
 _ANY = -1
-SPEED_RULES = RuleBase(
-    [_OBSTACLE, _HEADING, _TARGET],
-    [
-        ((0, _ANY, _ANY), 0.0),
-        ((1, _ANY, _ANY), 0.25),
-        ((2, 1, _ANY), 0.25),
-        ((2, 0, 0), 0.2),
-        ((2, 0, 1), 0.5),
-        ((2, 0, 2), 0.8),
-    ],
-)
+
+
+def speed_rules() -> SugenoRules:
+    """The speed rule base: (obstacle m, |heading error| rad, distance to go m) -> v (m/s)."""
+    return SugenoRules(
+        [("obstacle", OBSTACLE_TERMS, 0.0, 50.0), ("heading", HEADING_TERMS, 0.0, math.pi),
+         ("target", TARGET_TERMS, 0.0, 50.0)],
+        [
+            ((0, _ANY, _ANY), 0.0),
+            ((1, _ANY, _ANY), 0.25),
+            ((2, 1, _ANY), 0.25),
+            ((2, 0, 0), 0.2),
+            ((2, 0, 1), 0.5),
+            ((2, 0, 2), 0.8),
+        ],
+        output="speed",
+    )
+
+
 # inputs of the steering correction: right-wall error (m, + = too far from it), obstacle
 # side (-1 right .. +1 left) and obstacle distance
-_WALL = [(-INF, -INF, -0.3, -0.05), (-0.3, -0.05, 0.05, 0.3), (0.05, 0.3, INF, INF)]
-_SIDE = [(-INF, -INF, -0.5, 0.0), (0.0, 0.5, INF, INF)]  # right / left
-STEER_RULES = RuleBase(
-    [_WALL, _SIDE, _OBSTACLE],
-    [
-        ((0, _ANY, 2), 0.25),   # too close to the right wall: turn left
-        ((1, _ANY, 2), 0.0),
-        ((2, _ANY, 2), -0.25),  # too far from it: turn right
-        ((_ANY, 0, 0), 0.6),    # obstacle near on the right: turn left
-        ((_ANY, 1, 0), -0.6),   # near on the left: turn right
-        ((_ANY, 0, 1), 0.3),
-        ((_ANY, 1, 1), -0.3),
-    ],
-)
+WALL_TERMS: list[Term] = [(-INF, -INF, -0.3, -0.05), (-0.3, -0.05, 0.05, 0.3),
+                          (0.05, 0.3, INF, INF)]
+SIDE_TERMS: list[Term] = [(-INF, -INF, -0.5, 0.0), (0.0, 0.5, INF, INF)]  # right / left
+
+
+def steer_rules() -> SugenoRules:
+    """The steering correction: (wall error m, obstacle side, obstacle m) -> omega (rad/s)."""
+    return SugenoRules(
+        [("wall", WALL_TERMS, -10.0, 10.0), ("side", SIDE_TERMS, -1.0, 1.0),
+         ("obstacle", OBSTACLE_TERMS, 0.0, 50.0)],
+        [
+            ((0, _ANY, 2), 0.25),   # too close to the right wall: turn left
+            ((1, _ANY, 2), 0.0),
+            ((2, _ANY, 2), -0.25),  # too far from it: turn right
+            ((_ANY, 0, 0), 0.6),    # obstacle near on the right: turn left
+            ((_ANY, 1, 0), -0.6),   # near on the left: turn right
+            ((_ANY, 0, 1), 0.3),
+            ((_ANY, 1, 1), -0.3),
+        ],
+        output="steer",
+    )
 
 
 class Pid:
@@ -154,6 +178,8 @@ class FuzzyNavigator:
         self.keep_right_m = keep_right_m
         self.max_omega_radps = max_omega_radps
         self.pid = pid or Pid(limit=max_omega_radps)
+        self.speed_rules = speed_rules()
+        self.steer_rules = steer_rules()
         self._last_s: float | None = None
 
     def command(
@@ -192,9 +218,9 @@ class FuzzyNavigator:
         right_m = features.right_wall_m
         wall_error = (right_m - keep_m) if math.isfinite(right_m) else 0.0
         o = min(obstacle_m, 50.0)
-        omega = self.pid.step(heading, dt_s) + STEER_RULES.infer((wall_error, side, o))
+        omega = self.pid.step(heading, dt_s) + self.steer_rules.infer((wall_error, side, o))
         omega = max(-self.max_omega_radps, min(self.max_omega_radps, omega))
-        v = SPEED_RULES.infer((o, abs(heading), min(distance_to_go_m, 50.0)))
+        v = self.speed_rules.infer((o, abs(heading), min(distance_to_go_m, 50.0)))
         v *= 1.0 - 0.5 * _strength(advice, Advice.SLOW)
         v = min(v, self.max_speed_mps)
         if verdict is not None and verdict.state == ZoneState.WARNING:

@@ -1,4 +1,4 @@
-"""``ariadne mission``: check, show, list behaviours, draw the mode machines.
+"""``ariadne mission``: check, show, list behaviours, export / import BT.CPP v4 XML, machines.
 
 The lead mounts :data:`app` as ``ariadne mission``; errors propagate as
 :class:`executive.errors.AriadneError` to ``executive.cli.main``, which prints them (one
@@ -19,12 +19,12 @@ import py_trees
 import typer
 
 from executive.errors import ConfigError, ConfigErrors, UserError
-from executive.missions.loader import check_mission, load_mission
+from executive.missions.loader import check_mission, load_mission, unique_errors
 from executive.missions.registry import BehaviourRegistry
 
 app = typer.Typer(
     name="mission",
-    help="Mission files: check, show, behaviours, mode machines.",
+    help="Mission files: check, show, behaviours, export/import BT.CPP XML, mode machines.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
@@ -60,7 +60,7 @@ def check(
         else:
             errors.extend(check_mission(path, registry=registry))
     if errors:
-        raise ConfigErrors(errors)
+        raise ConfigErrors(unique_errors(errors))
     typer.echo(f"{len(files)} file{'s' if len(files) != 1 else ''} ok")
 
 
@@ -146,6 +146,48 @@ def behaviours(
             for p in spec.parameters
         )
         typer.echo(f"{spec.name}({params})\n    {spec.doc}\n    [{spec.plugin}]")
+
+
+class ExportFormat(StrEnum):
+    """Output formats of ``mission export``."""
+
+    btcpp_xml = "btcpp-xml"
+
+
+@app.command("export")
+def export(
+    file: Annotated[Path, typer.Argument(help="Mission file.")],
+    fmt: Annotated[ExportFormat, typer.Option("--format", help="btcpp-xml.")] =
+    ExportFormat.btcpp_xml,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write to FILE.")] = None,
+) -> None:
+    """Export a mission (and the missions it includes) as BehaviorTree.CPP v4 XML (Groot2)."""
+    from executive.missions.btcpp import export_btcpp
+
+    registry = BehaviourRegistry.from_catalog()
+    text = export_btcpp(load_mission(file, registry=registry), registry=registry)
+    if output is not None:
+        output.write_text(text, encoding="utf-8")
+    else:
+        typer.echo(text, nl=False)
+
+
+@app.command("import")
+def import_(
+    file: Annotated[Path, typer.Argument(help="BehaviorTree.CPP v4 XML file.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Mission YAML to write.")],
+    force: Annotated[bool, typer.Option("--force", help="Overwrite differing subtree files.")]
+    = False,
+) -> None:
+    """Import BT.CPP v4 XML that uses known behaviour types as mission YAML (+ subtrees)."""
+    from executive.missions.btcpp import write_imported
+
+    registry = BehaviourRegistry.from_catalog()
+    written = write_imported(file, output, registry=registry, force=force)
+    errors = check_mission(output, registry=registry)
+    if errors:
+        raise ConfigErrors(errors)
+    typer.echo("wrote " + ", ".join(str(p) for p in written))
 
 
 @app.command("machines")

@@ -102,6 +102,14 @@ def _resolve(value: Any, scope: Mapping[str, Any]) -> Any:
     return scope[value.name] if isinstance(value, ParamRef) else value
 
 
+#: Value rules of the numeric decorator options (checked again after binding ``$param``).
+_DECORATOR_RULES: dict[str, tuple[tuple[str, Any, str], ...]] = {
+    "retry": (("attempts", lambda v: v >= 1, "an integer >= 1"),),
+    "timeout": (("timeout_s", lambda v: v > 0, "a number of seconds > 0"),),
+    "repeat": (("times", lambda v: v >= 1 or v == -1, "an integer >= 1 (or -1: forever)"),),
+}
+
+
 class TreeBuilder:
     """Builds py_trees nodes from mission nodes with one registry and blackboard namespace."""
 
@@ -171,8 +179,12 @@ class TreeBuilder:
             condition, child = (self.node(c, scope) for c in node.children)
             return py_trees.composites.Sequence(node.name, memory=False,
                                                 children=[condition, child])
+        args = {k: _resolve(v, scope) for k, v in node.args.items()}
+        for key, ok, rule in _DECORATOR_RULES.get(node.type, ()):
+            if not ok(args[key]):  # a $param bound to a value the option does not allow
+                raise ConfigErrors([node.error(f"{node.type} {key} must be {rule}, got "
+                                               f"{args[key]!r}")])
         child = self.node(node.children[0], scope)
-        args = node.args
         if node.type == "retry":
             return py_trees.decorators.Retry(node.name, child, num_failures=args["attempts"])
         if node.type == "timeout":

@@ -10,6 +10,7 @@ behaviour registry; all problems are collected and raised together as
 
 from __future__ import annotations
 
+import os
 import re
 import typing
 from pathlib import Path
@@ -144,8 +145,9 @@ class _FileLoader:
 
     # ------------------------------------------------------------------ files
 
-    def load(self, path: Path, stack: tuple[Path, ...] = ()) -> Mission | None:
-        shown = str(path)
+    def load(self, path: Path, stack: tuple[Path, ...] = (), shown: str | None = None
+             ) -> Mission | None:
+        shown = shown or str(path)
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
@@ -351,6 +353,17 @@ class _FileLoader:
         def number(key: str, kind: type, ok: Any, rule: str) -> None:
             node = options[key][1]
             value = self.plain(node)
+            ref = _REF.match(value) if isinstance(value, str) else None
+            if ref:  # $param: an int (or, for a float option, int/float) parameter
+                ref_name = ref.group(1)
+                if ref_name not in scope:
+                    self._undefined(path, node, ref_name, scope)
+                elif not annotation_accepts(kind, scope[ref_name]):
+                    self.err(path, node, f"{ntype} {key} expects {type_text(kind)}, but "
+                             f"${ref_name} is a {type_text(scope[ref_name])}")
+                else:
+                    args[key] = ParamRef(ref_name)
+                return
             if (not isinstance(value, kind | int) or isinstance(value, bool)
                     or (kind is int and not isinstance(value, int)) or not ok(value)):
                 self.err(path, node, f"{ntype} {key} must be {rule}, got {value!r}")
@@ -449,7 +462,8 @@ class _FileLoader:
             self.err(path, file_node, f"included mission file {target!r} does not exist")
             return None
         before = len(self.errors)
-        sub = self.load(full, stack)
+        # shown as the user would write it: relative to the including file as that is shown
+        sub = self.load(full, stack, os.path.normpath(Path(path).parent / target))
         if sub is None or len(self.errors) > before:
             cause = self.errors[before].message if len(self.errors) > before else "invalid"
             self.err(path, file_node, f"in included mission {target!r}: {cause}")
@@ -561,12 +575,29 @@ class _FileLoader:
 _INVALID = object()
 
 
+def unique_errors(errors: list[ConfigError]) -> list[ConfigError]:
+    """``errors`` without repeats: one per (real file, line, column, message), first kept.
+
+    A file included twice, or checked itself and through an include, reports each of its
+    problems once, under the path as first shown.
+    """
+    seen: set[tuple[str, int | None, int | None, str]] = set()
+    out = []
+    for error in errors:
+        loc = error.location
+        key = (os.path.realpath(loc.path), loc.line, loc.column, error.message)
+        if key not in seen:
+            seen.add(key)
+            out.append(error)
+    return out
+
+
 def check_mission(path: str | Path, *, registry: BehaviourRegistry | None = None
                   ) -> list[ConfigError]:
-    """Every problem of the mission file at ``path`` (empty when it is valid)."""
+    """Every problem of the mission file at ``path`` (empty when it is valid), each once."""
     errors: list[ConfigError] = []
     _FileLoader(registry or BehaviourRegistry.from_catalog(), errors).load(Path(path))
-    return errors
+    return unique_errors(errors)
 
 
 def load_mission(path: str | Path, *, registry: BehaviourRegistry | None = None) -> Mission:
@@ -574,5 +605,6 @@ def load_mission(path: str | Path, *, registry: BehaviourRegistry | None = None)
     errors: list[ConfigError] = []
     mission = _FileLoader(registry or BehaviourRegistry.from_catalog(), errors).load(Path(path))
     if errors or mission is None:
-        raise ConfigErrors(errors or [ConfigError("invalid mission", path=str(path))])
+        raise ConfigErrors(unique_errors(errors)
+                           or [ConfigError("invalid mission", path=str(path))])
     return mission

@@ -18,6 +18,7 @@ every problem is reported as ``FILE:LINE:COL: message``.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +28,7 @@ import yaml
 from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from executive.errors import ConfigError, ConfigErrors
-from executive.missions.loader import _FileLoader
+from executive.missions.loader import _FileLoader, unique_errors
 from executive.missions.model import PARAMETER_TYPES
 from executive.missions.registry import BehaviourRegistry, check_value
 
@@ -166,7 +167,7 @@ def _load(path: Path, registry: BehaviourRegistry, errors: list[ConfigError]) ->
             loader.err(shown, target_node, f"mission file {target!r} does not exist")
             continue
         before = len(errors)
-        mission = loader.load(full)
+        mission = loader.load(full, shown=os.path.normpath(Path(shown).parent / target))
         if mission is None or len(errors) > before:
             continue
         at = None
@@ -211,7 +212,7 @@ def check_schedule(path: str | Path, *, registry: BehaviourRegistry | None = Non
     """Every problem of the schedule at ``path`` (and of the missions it names)."""
     errors: list[ConfigError] = []
     _load(Path(path), registry or BehaviourRegistry.from_catalog(), errors)
-    return errors
+    return unique_errors(errors)
 
 
 def load_schedule(path: str | Path, *, registry: BehaviourRegistry | None = None) -> Schedule:

@@ -7,11 +7,18 @@ catalog's route and local planners, fake devices and a fake clock) and the fuzzy
 navigator. Figures: ``cycle_median_ms``, ``cycle_p99_ms`` (whole steps),
 ``tick_median_ms`` (the tree tick alone), ``navigator_median_ms`` (the navigator alone).
 Targets: cycle median <= 1 ms, p99 <= 5 ms (the paper's cycle is 60 ms).
+
+The wall-clock tail on a shared machine is set by the other processes: a cycle that suffers
+an involuntary context switch waits one of their time slices (several ms). So the benchmark
+also reports the cycles' thread CPU time (``cycle_cpu_median_ms``, ``cycle_cpu_p99_ms``, the
+executive's own tail) and ``preempted_cycles_pct`` (cycles with an involuntary context switch,
+from ``getrusage``) to tell the two apart.
 """
 
 from __future__ import annotations
 
 import math
+import resource
 import time
 from pathlib import Path
 from typing import ClassVar
@@ -85,13 +92,19 @@ class ExecutiveBenchmark(Benchmark):
         cycles = 200 if quick else 3000
         warmup = 20
         cycle_samples: list[float] = []
+        cpu_samples: list[float] = []
+        preempted = 0
         for i in range(cycles + warmup):
             scan = scans[i % len(scans)]
             now = clock.advance(CYCLE_S)
+            switches = resource.getrusage(resource.RUSAGE_SELF).ru_nivcsw
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             executive.step([scan], now)
             if i >= warmup:
                 cycle_samples.append(time.perf_counter() - t0)
+                cpu_samples.append(time.thread_time() - c0)
+                preempted += resource.getrusage(resource.RUSAGE_SELF).ru_nivcsw > switches
         tick_samples: list[float] = []
         for _ in range(cycles):
             clock.advance(CYCLE_S)
@@ -113,6 +126,11 @@ class ExecutiveBenchmark(Benchmark):
             "cycle_p99_ms": round(float(np.percentile(cycle_samples, 99) * 1e3), 4),
             "tick_median_ms": round(_median_ms(tick_samples), 4),
             "navigator_median_ms": round(_median_ms(nav_samples), 4),
+            # the same cycles in this thread's CPU time: what the tail is without the
+            # other processes' time slices (a preempted cycle waits for the CPU)
+            "cycle_cpu_median_ms": round(_median_ms(cpu_samples), 4),
+            "cycle_cpu_p99_ms": round(float(np.percentile(cpu_samples, 99) * 1e3), 4),
+            "preempted_cycles_pct": round(100.0 * preempted / max(len(cycle_samples), 1), 2),
         }
         log.info("executive_benchmark_done", layer="executive", cycles=cycles,
                  tree_status=str(executive.status.value),

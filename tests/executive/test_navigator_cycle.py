@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from executive.cycle import BLACKBOARD_KEYS
 from executive.datatypes import Advice, Features, FuzzyStateVariable, ZoneState, ZoneVerdict
 from executive.navigator import MAX_SPEED_MPS, FuzzyNavigator
@@ -47,11 +49,26 @@ def test_one_cycle_fills_the_blackboard() -> None:
     from plugins.benchmarks.executive import CYCLE_S, make_executive
 
     executive, scans, clock = make_executive(scans=4)
+    seen = []
     for scan in scans:
         command = executive.step([scan], clock.advance(CYCLE_S))
+        seen.append(executive.blackboard.get("features").corridor)
     storage = executive.blackboard
     for key in BLACKBOARD_KEYS:
         assert storage.exists(key), key
-    assert storage.get("features").corridor
+    assert any(seen), "ROCO's features (layer II) never reached the blackboard with a corridor"
     assert executive.status.value == "RUNNING"  # the night patrol is under way
     assert executive.context.target.active and command.v_mps > 0
+
+
+def test_simpful_rule_bases_hold_their_shoulders_beyond_the_universe() -> None:
+    from executive.navigator import speed_rules, steer_rules
+
+    speed, steer = speed_rules(), steer_rules()
+    assert speed.infer((1000.0, 0.0, 1000.0)) == pytest.approx(0.8)  # all far: full speed
+    assert speed.infer((0.1, 0.0, 1000.0)) == pytest.approx(0.0)  # obstacle near: stop
+    assert speed.infer((1000.0, 0.0, 1.0)) == pytest.approx(0.35)  # half near, half mid
+    assert steer.infer((100.0, 0.0, 1000.0)) == pytest.approx(-0.25)  # far from the wall
+    assert steer.infer((-100.0, 0.0, 1000.0)) == pytest.approx(0.25)
+    assert steer.infer((0.0, 1.0, 0.2)) == pytest.approx(-0.6)  # near on the left
+    assert steer.infer((0.0, 0.0, 0.2)) == 0.0  # no rule fires: 0

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 
 import py_trees
 import pytest
@@ -14,11 +16,11 @@ from py_trees.common import Status
 from executive.context import FakeClock, FakeDeviceBus, RobotContext
 from executive.errors import ConfigErrors
 from executive.missions.build import build_tree
-from executive.missions.loader import load_mission
+from executive.missions.loader import check_mission, load_mission
 from executive.missions.registry import BehaviourRegistry
 from executive.missions.schedules import load_schedule, parse_cron
 from executive.pluginmanager import make_catalog
-from tests.conftest import DATA
+from tests.conftest import DATA, ROOT
 from tests.missions.conftest import BUILTIN, MISSIONS, run_mission
 
 SHIPPED = sorted(MISSIONS.glob("*.yaml"))
@@ -171,3 +173,45 @@ def test_third_party_behaviour_through_the_cli() -> None:
     assert result.returncode == 0, result.stderr
     listed = run_mission("behaviours", "--json", env=env)
     assert any(e["name"] == "water_plants" for e in json.loads(listed.stdout))
+
+
+def test_check_reports_an_included_file_problem_once(tmp_path) -> None:
+    (tmp_path / "sub.yaml").write_text("name: sub\ntree:\n  type: announc\n  message: hi\n",
+                                       encoding="utf-8")
+    (tmp_path / "top.yaml").write_text("name: top\ntree:\n  type: include\n  file: sub.yaml\n",
+                                       encoding="utf-8")
+    result = subprocess.run([sys.executable, "-m", "executive.cli.mission", "check", "top.yaml",
+                             "sub.yaml"], capture_output=True, text=True, cwd=tmp_path,
+                            timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert lines == [
+        "sub.yaml:3:9: unknown behaviour type 'announc'; did you mean 'announce'?",
+        "top.yaml:4:9: in included mission 'sub.yaml': unknown behaviour type 'announc'; "
+        "did you mean 'announce'?",
+    ], result.stderr
+
+
+def test_decorator_numbers_accept_parameter_references(tmp_path, registry) -> None:
+    path = tmp_path / "m.yaml"
+    path.write_text(
+        "name: m\nparameters:\n  n: {type: int, default: 3}\n  t: {type: float, default: 1.5}\n"
+        "  label: {type: str, default: x}\ntree:\n  type: retry\n  attempts: $n\n  child:\n"
+        "    type: timeout\n    timeout_s: $t\n    child:\n      type: repeat\n      times: $n\n"
+        "      child: {type: announce, message: hi}\n", encoding="utf-8")
+    mission = load_mission(path, registry=registry)
+    tree = build_tree(mission, registry=registry, parameters={"n": 2, "t": 4})
+    assert tree.num_failures == 2
+    assert tree.decorated.timeout_s == 4.0
+    assert tree.decorated.decorated.num_success == 2
+    with pytest.raises(ConfigErrors, match=r"m\.yaml:7:3: retry attempts must be an integer "
+                       r">= 1, got 0"):
+        build_tree(mission, registry=registry, parameters={"n": 0})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(path.read_text().replace("attempts: $n", "attempts: $t")
+                   .replace("timeout_s: $t", "timeout_s: $label"), encoding="utf-8")
+    messages = [str(e) for e in check_mission(bad, registry=registry)]
+    assert messages == [
+        f"{bad}:8:13: retry attempts expects int, but $t is a float",
+        f"{bad}:11:16: timeout timeout_s expects float, but $label is a str",
+    ], messages
