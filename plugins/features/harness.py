@@ -36,7 +36,7 @@ from executive.interfaces import FeatureExtractor
 from plugins.features.corridor import processed_from_scan
 from plugins.features.roco import RocoExtractor, RocoOptions
 from plugins.features.split_merge import SplitMergeExtractor
-from plugins.sensors.simulated_laser import Box, Circle, SimulatedLaserSensor
+from plugins.sensors.simulated_laser import Box, Circle, SimulatedLaserSensor, raycast
 
 SHARED_LOGS = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "laser"
 LOG_NAMES = ("intel-corrected.log.gz", "freiburg-079-corrected.log.gz", "csail-corrected.log.gz")
@@ -188,7 +188,7 @@ def make_cases(count: int, *, seed: int = 7) -> list[Case]:
         )
         clean, hits = sensor.ranges_at(pose, dynamic=dynamic, return_hits=True)
         scan = sensor.scan_at(pose, float(i), dynamic=dynamic)
-        seen = [t for t in truth if _visible(t, hits)]
+        seen = [t for t in truth if _visible(t, hits) and _in_sight(t, sensor, pose, segs)]
         seen_obst = [ob for j, ob in enumerate(obstacles) if _obstacle_seen(j, dynamic, hits)]
         cases.append(
             Case(group, pose, width, _wrap_half(-yaw), processed_from_scan(scan), seen,
@@ -203,6 +203,45 @@ def _visible(t: TruthLandmark, hits: np.ndarray) -> bool:
     if int(np.isin(hits, t.key).sum()) < need:
         return False
     return all(int((hits == n).sum()) >= 1 for n in t.neighbours)
+
+
+def _in_sight(
+    t: TruthLandmark, sensor: SimulatedLaserSensor, pose: Pose, segments: np.ndarray
+) -> bool:
+    """Whether the whole landmark lies in the field of view and in line of sight.
+
+    Seven points from 5 % to 95 % along its face (for a bump or the end wall: the face the
+    corridor sees; for a recess: its mouth on the wall line, since the jambs always shade
+    part of its back) must lie inside the sensor's field of view and within its range, and
+    the ray to each must reach it: end on that face, or for a mouth pass nothing nearer. A
+    landmark cut off by the field of view (a protrusion beside or behind the robot) or partly
+    hidden behind another one cannot be typed or placed from the scan, so it is neither a
+    hit nor a miss.
+    """
+    origin = pose.compose(sensor.mount)
+    recess = bool(t.neighbours)
+    for key in t.key:
+        x0, y0, x1, y1 = segments[key]
+        if recess:
+            y0 = y1 = t.y_m
+        f = np.linspace(0.05, 0.95, 7)
+        px, py = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+        dx, dy = px - origin.x_m, py - origin.y_m
+        dist = np.hypot(dx, dy)
+        rel = np.arctan2(dy, dx) - origin.yaw_rad
+        rel = (rel + math.pi) % math.tau - math.pi
+        if np.any(np.abs(rel) > sensor.fov_rad / 2.0) or np.any(dist > sensor.max_range_m):
+            return False
+        for a, d in zip(rel.tolist(), dist.tolist(), strict=True):
+            rng_m, hit = raycast(
+                (origin.x_m, origin.y_m), origin.yaw_rad, np.array([a]), segments,
+                max_range_m=sensor.max_range_m, return_hits=True,
+            )
+            if recess and float(rng_m[0]) < d - 1e-6:
+                return False
+            if not recess and int(hit[0]) != key:
+                return False
+    return True
 
 
 def _obstacle_seen(j: int, dynamic: Sequence[Any], hits: np.ndarray) -> bool:
@@ -268,10 +307,10 @@ def _score_landmarks(st: _Stats, f: Features, case: Case, gate_m: float) -> None
             used[best] = True
             st.tp += 1
             st.pos.append(best_d)
-        elif not any(
-            t.type is lm.type and t.side == lm.side and abs(w.x_m - t.x_m) <= gate_m
-            for t in hidden
-        ):
+        elif not any(t.side == lm.side and abs(w.x_m - t.x_m) <= gate_m for t in hidden):
+            # A landmark that exists but is not counted (out of sight in part) may be typed
+            # from what is visible of it (a protrusion cut off by the field of view looks like
+            # a fire extinguisher): neither a hit nor a false alarm.
             st.fp += 1
     st.fn += used.count(False)
 
@@ -353,16 +392,43 @@ def real_log_checks(
 
 def throughput(extractor: FeatureExtractor, scans: Sequence[ProcessedScan], *,
                min_time_s: float = 0.5) -> float:
-    """Scans per second of ``extractor.extract`` over ``scans`` (single-scan API)."""
-    done = 0
-    start = time.perf_counter()
-    elapsed = 0.0
-    while elapsed < min_time_s:
-        for scan in scans:
-            extractor.extract(scan)
-        done += len(scans)
-        elapsed = time.perf_counter() - start
-    return done / elapsed
+    """Scans per second of ``extractor.extract`` over ``scans`` (single-scan API, best run)."""
+    return throughput_stats(extractor, scans, min_time_s=min_time_s)[0]
+
+
+def throughput_stats(
+    extractor: FeatureExtractor, scans: Sequence[ProcessedScan], *, min_time_s: float = 0.5,
+    repeats: int = 7, batch: bool = False,
+) -> tuple[float, float]:
+    """Best and median scans per second over ``repeats`` timed runs of about equal length.
+
+    One untimed pass first (it compiles or loads ROCO's kernels). The machine is shared, so
+    the best run is the figure closest to one free core and the median shows the spread.
+    With ``batch`` (an extractor with ``extract_batch``, all scans of equal length) the
+    scans go through the batch API as one ``(M, N)`` array per run.
+    """
+    for scan in scans[:3]:
+        extractor.extract(scan)
+    per_run = max(min_time_s / max(repeats, 1), 1e-3)
+    if batch:
+        xs = np.stack([s.x_m for s in scans])
+        ys = np.stack([s.y_m for s in scans])
+        extractor.extract_batch(xs, ys)  # type: ignore[attr-defined]
+    rates = []
+    for _ in range(max(repeats, 1)):
+        done = 0
+        start = time.perf_counter()
+        elapsed = 0.0
+        while elapsed < per_run:
+            if batch:
+                extractor.extract_batch(xs, ys)  # type: ignore[attr-defined]
+            else:
+                for scan in scans:
+                    extractor.extract(scan)
+            done += len(scans)
+            elapsed = time.perf_counter() - start
+        rates.append(done / elapsed)
+    return float(np.max(rates)), float(np.median(rates))
 
 
 # --------------------------------------------------------------------------- the run
@@ -413,7 +479,13 @@ def run_harness(*, quick: bool = False, real_logs: bool = True) -> dict[str, Any
     sample = [c.scan for c in cases[: 30 if quick else 120]]
     for name, factory in VARIANTS.items():
         summary = _summary(evaluate(factory(), cases))
-        summary["scans_per_s"] = throughput(factory(), sample, min_time_s=0.2 if quick else 1.0)
+        best, median = throughput_stats(factory(), sample, min_time_s=0.3 if quick else 2.0)
+        summary["scans_per_s"] = best
+        summary["scans_per_s_median"] = median
+        if name == "roco":
+            summary["batch_scans_per_s"], summary["batch_scans_per_s_median"] = (
+                throughput_stats(factory(), sample, min_time_s=0.3 if quick else 2.0,
+                                 batch=True))
         results["variants"][name] = summary
     if real_logs:
         for name in ("roco", "split_merge"):
@@ -433,7 +505,7 @@ def format_table(results: dict[str, Any]) -> str:
     for key in keys:
         row = f"{key:38s}"
         for n in names:
-            v = variants[n][key]
+            v = variants[n].get(key, math.nan)
             row += f"{v:20.4g}" if isinstance(v, float) and math.isfinite(v) else f"{'-':>20s}"
         lines.append(row)
     for name, real in results.get("real", {}).items():

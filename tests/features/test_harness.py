@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from executive.datatypes import LandmarkType
@@ -84,3 +85,19 @@ def test_format_table_lists_every_variant(cases):
                "real": {"roco": "skipped: test"}}
     text = format_table(results)
     assert "landmark_recall" in text and "skipped: test" in text
+
+
+def test_a_landmark_cut_off_by_the_field_of_view_is_not_counted():
+    from executive.datatypes import Pose
+    from plugins.features.harness import TruthLandmark, _in_sight
+    from plugins.sensors.simulated_laser import SimulatedLaserSensor
+
+    h = 1.0
+    segs = np.array([
+        [-5, -h, 0.0, -h], [0.0, -h, 0.0, -h + 0.25], [0.0, -h + 0.25, 0.6, -h + 0.25],
+        [0.6, -h + 0.25, 0.6, -h], [0.6, -h, 20, -h], [-5, h, 20, h],
+    ])
+    sensor = SimulatedLaserSensor(segments=segs)
+    bump = TruthLandmark(LandmarkType.PROTRUSION, "right", 0.3, -h, (2,))
+    assert _in_sight(bump, sensor, Pose(-3.0, 0.0, 0.0), segs)  # all of it ahead
+    assert not _in_sight(bump, sensor, Pose(0.3, 0.0, 0.0), segs)  # half behind the robot

@@ -232,3 +232,65 @@ def test_unknown_option_is_a_config_error():
         RocoExtractor(bins=3)
     with pytest.raises(ConfigError):
         RocoExtractor(keep_side="middle")
+
+
+def test_batch_api_matches_the_single_scan_api():
+    poses = [Pose(0.0, 0.1, math.radians(a)) for a in (-20.0, 0.0, 15.0, 30.0)]
+    scans = [scan_of(corridor_segments(2.0), p, noise_std_m=0.02, seed=i)
+             for i, p in enumerate(poses)]
+    extractor = RocoExtractor()
+    xs = np.stack([s.x_m for s in scans])
+    ys = np.stack([s.y_m for s in scans])
+    batch = extractor.extract_batch(xs, ys, stamps_s=[1.0, 2.0, 3.0, 4.0])
+    assert [f.stamp_s for f in batch] == [1.0, 2.0, 3.0, 4.0]
+    for f, scan in zip(batch, scans, strict=True):
+        one = extractor.extract(scan)
+        assert f.corridor and one.corridor
+        assert f.wall_orientation_rad == one.wall_orientation_rad
+        assert f.width_m == one.width_m
+    # On a stream each row seeds the next (a 70 degree turn is then refused, not guessed).
+    turned = scan_of(corridor_segments(2.0), Pose(0.0, 0.0, math.radians(-40)), seed=9)
+    stream = extractor.extract_batch(np.stack([xs[3], turned.x_m]),
+                                     np.stack([ys[3], turned.y_m]), stream=True)
+    assert stream[0].corridor and not stream[1].corridor
+    assert stream[1].reason
+    assert extractor.extract_batch(turned.x_m[None], turned.y_m[None])[0].corridor
+    with pytest.raises(ConfigError):
+        extractor.extract_batch(xs[0], ys[0])
+
+
+def test_a_niche_close_by_does_not_pose_as_the_wall():
+    # 1.6 m corridor; a 1.8 m niche 0.4 m deep right beside the robot fills more bins of
+    # the right list than the far, sparsely hit wall: the wall check keeps the real wall.
+    h = 0.8
+    segs = np.array([
+        [-5, h, 12, h],
+        [-5, -h, 0.8, -h], [0.8, -h, 0.8, -h - 0.4], [0.8, -h - 0.4, 2.6, -h - 0.4],
+        [2.6, -h - 0.4, 2.6, -h], [2.6, -h, 12, -h], [12, -h, 12, h],
+    ])
+    scan = scan_of(segs, Pose(0.0, 0.15, 0.03), noise_std_m=0.01, seed=2)
+    f = RocoExtractor().extract(scan)
+    assert f.corridor, f.reason
+    assert f.width_m == pytest.approx(1.6, abs=0.03)
+    niches = [lm for lm in f.landmarks if lm.type is LandmarkType.NICHE]
+    assert len(niches) == 1 and niches[0].side == "right"
+
+
+def test_a_robot_standing_by_the_wall_is_not_a_bump():
+    box = Box(5.0, -0.55, 0.9, 0.7)  # its long side 0.1 m off the right wall of a 2.5 m corridor
+    scan = scan_of(corridor_segments(2.5), Pose(0.0, 0.3, 0.0), noise_std_m=0.01,
+                   dynamic=(box,))
+    f = RocoExtractor().extract(scan)
+    assert f.corridor
+    bumps = [lm for lm in f.landmarks
+             if lm.type in (LandmarkType.PROTRUSION, LandmarkType.FIRE_EXTINGUISHER)]
+    assert not bumps
+
+
+def test_kernels_warm_up_and_agree_with_a_fresh_extractor():
+    from plugins.features.roco_jit import warm_up
+
+    warm_up()
+    scan = scan_of(corridor_segments(2.0), Pose(0.0, 0.0, 0.2), noise_std_m=0.01)
+    a, b = RocoExtractor().extract(scan), RocoExtractor().extract(scan)
+    assert a == b

@@ -1,0 +1,1081 @@
+"""ROCO's O(n) kernels, compiled with numba (the hot path of :mod:`plugins.features.roco`).
+
+Why numba: at 361 points per scan the arithmetic of one ROCO pass is a few microseconds,
+but a numpy formulation needs some 900 array calls per scan (masks, ``ufunc.at``, medians,
+histograms per pass and per landmark run) at ~1 us of per-call overhead each, which caps
+pure-numpy ROCO near 1,400 scans/s. These kernels run the paper's loops over the points
+directly (one pass to fill the two lists, one histogram, one sweep per run), so a whole scan
+costs a few tens of microseconds. They are compiled once with ``cache=True`` (the cache sits
+beside this file in ``__pycache__``); :func:`warm_up` compiles them eagerly, outside any
+timed region.
+
+The kernels mirror the numpy reference step by step (the docstrings name the step of
+:mod:`plugins.features.roco` or :mod:`plugins.features.roco_landmarks` they implement);
+scalar parameters travel in one float64 vector (indices ``P_*``) to keep the call cheap.
+
+Status codes of :func:`solve` (``0`` = a corridor): see :data:`REASONS`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Indices into the parameter vector of solve().
+P_BIN = 0
+P_RES = 1
+P_TOL = 2
+P_MIN_W = 3
+P_MAX_W = 4
+P_MAX_ALONG = 5
+P_MIN_POINTS = 6
+P_MIN_BINS = 7
+P_MIN_SPAN = 8
+P_MIN_SUPPORT = 9
+P_MAX_ORIENT = 10
+P_TANGENT = 11
+P_ITERATE = 12
+P_MAX_ITER = 13
+P_CONVERGED = 14
+P_SUBBIN = 15
+P_FIT = 16
+P_FIT_TOL = 17
+P_LO_Q = 18
+P_HI_Q = 19
+P_TOL_Q = 20
+P_TOL_Q1 = 21
+P_SIDE_CAP = 22
+P_COVER_CAP = 23
+P_WALL_MARGIN = 24
+N_PARAMS = 25
+
+# Indices into the parameter vector of landmarks().
+L_MIN_DEPTH = 0
+L_DOOR_MIN = 1
+L_DOOR_MAX = 2
+L_BRANCH_DEPTH = 3
+L_BRANCH_MIN = 4
+L_EXT_MAX = 5
+L_MAX_BUMP = 6
+L_MIN_EXTENT = 7
+L_EDGE_GAP = 8
+L_MIN_POINTS = 9
+L_MAX_SPACING = 10
+L_MIN_SHARE = 11
+L_FLATNESS = 12
+L_END_POINTS = 13
+L_END_COVER = 14
+L_WANT = 15
+L_ATTACH_GAP = 16
+L_OCCLUSION = 17
+N_LPARAMS = 18
+
+# Landmark kinds in the records of landmarks().
+K_END = 0
+K_DOOR = 1
+K_NICHE = 2
+K_BRANCH = 3
+K_PROTRUSION = 4
+K_EXTINGUISHER = 5
+
+REASONS = {
+    1: "no parallel walls within range",
+    2: "no parallel walls (too few bins at the corridor width)",
+    3: "no dominant width (open area or room)",
+    4: "y-span {:.2f} m too short",
+    5: "robot is not between two walls",
+    6: "the walls are not confirmed by their points (junction or room)",
+    7: "no valid points",
+    8: "too few valid points ({:.0f})",
+}
+
+
+@njit(cache=True)
+def _smooth_argmax(hist: np.ndarray, tol_q: int) -> int:
+    """Index of the largest sum over ``[i - tol_q, i + tol_q]`` (first on ties).
+
+    Only the span of non-empty cells (widened by ``tol_q``) can hold the maximum, so the
+    running window sum starts and stops there.
+    """
+    n = hist.size
+    first = -1
+    last = -1
+    for i in range(n):
+        if hist[i] != 0.0:
+            if first < 0:
+                first = i
+            last = i
+    if first < 0:
+        return 0
+    lo = max(first - tol_q, 0)
+    hi = min(last + tol_q, n - 1)
+    s = 0.0
+    for j in range(max(lo - tol_q, 0), min(lo + tol_q + 1, n)):
+        s += hist[j]
+    best = s
+    arg = lo
+    for i in range(lo + 1, hi + 1):
+        if i + tol_q < n:
+            s += hist[i + tol_q]
+        if i - tol_q - 1 >= 0:
+            s -= hist[i - tol_q - 1]
+        if s > best:
+            best = s
+            arg = i
+    return arg
+
+
+@njit(cache=True)
+def tangent_seed(x: np.ndarray, y: np.ndarray, seed: float, min_points: int,
+                 max_orient: float) -> float:
+    """``RocoExtractor._tangent_seed``: the length-weighted mode of neighbour-step directions.
+
+    Each step is turned by ``-seed`` and folded to point forward (an undirected line), so
+    its angle is one ``atan`` of the slope, taken only for steps within ``max_orient``.
+    """
+    n = x.size
+    limit = math.degrees(max_orient)
+    tan_max = math.tan(max_orient) if max_orient < math.pi / 2.0 else np.inf
+    nh = int(2 * limit) + 1
+    hist = np.zeros(nh)
+    deg = np.empty(max(n - 1, 0))
+    w = np.empty(max(n - 1, 0))
+    c = math.cos(seed)
+    s = math.sin(seed)
+    n_ok = 0
+    m = 0
+    for i in range(n - 1):
+        dx = x[i + 1] - x[i]
+        dy = y[i + 1] - y[i]
+        step2 = dx * dx + dy * dy
+        if not (step2 > 0.005 * 0.005 and step2 < 0.3 * 0.3):
+            continue
+        n_ok += 1
+        a = dx * c + dy * s
+        b = dy * c - dx * s
+        if a < 0.0:
+            a = -a
+            b = -b
+        if abs(b) > tan_max * a:
+            continue
+        d = math.degrees(math.atan(b / a)) if a > 0.0 else 90.0
+        if abs(d) > limit:
+            continue
+        step = math.sqrt(step2)
+        deg[m] = d
+        w[m] = step
+        m += 1
+        cell = int(math.floor(d + limit + 0.5))
+        if 0 <= cell < nh:
+            hist[cell] += step
+    if n_ok < min_points or m == 0:
+        return seed
+    peak = _smooth_argmax(hist, 2) - limit
+    sw = 0.0
+    sd = 0.0
+    for j in range(m):
+        if abs(deg[j] - peak) <= 2.5:
+            sw += w[j]
+            sd += w[j] * deg[j]
+    if sw <= 0.0:
+        return seed
+    return seed + math.radians(sd / sw)
+
+
+@njit(cache=True)
+def _side_offset(lst: np.ndarray, positive: bool, res: float, tol_q: int,
+                 min_bins: int, cap_bins: float) -> float:
+    """The offset of one list that runs furthest along the corridor (``nan``: too few bins).
+
+    Each entry votes with the stretch of corridor it stands for (half the distance to the
+    neighbouring entries, in bins, at most ``cap_bins``), not one vote per bin: near the robot
+    every bin is filled, far ahead at grazing angles only a few, so counting bins would let a
+    1.8 m niche close by outvote 5 m of wall further on.
+    """
+    nb = lst.size
+    cnt = 0
+    qmax = 0
+    for i in range(nb):
+        a = lst[i]
+        if np.isfinite(a) and ((a > 0.0) if positive else (a < 0.0)):
+            cnt += 1
+            q = int(np.rint(abs(a) * (1.0 / res)))
+            if q > qmax:
+                qmax = q
+    if cnt < min_bins:
+        return np.nan
+    hist = np.zeros(qmax + 1)
+    prev = -1
+    prev_q = 0
+    prev_gap = 1.0
+    for i in range(nb + 1):
+        if i < nb:
+            a = lst[i]
+            if not (np.isfinite(a) and ((a > 0.0) if positive else (a < 0.0))):
+                continue
+        gap = float(i - prev) if prev >= 0 and i < nb else 1.0
+        if prev >= 0:
+            hist[prev_q] += min(0.5 * (prev_gap + gap), cap_bins)
+        if i < nb:
+            prev = i
+            prev_q = int(np.rint(abs(lst[i]) * (1.0 / res)))
+            prev_gap = gap
+    arg = _smooth_argmax(hist, tol_q)
+    sw = 0.0
+    sq = 0.0
+    for q in range(max(arg - tol_q, 0), min(arg + tol_q + 1, hist.size)):
+        sw += hist[q]
+        sq += hist[q] * q
+    off = (sq / sw if sw > 0.0 else float(arg)) * res  # the centre of the votes in the window
+    return off if positive else -off
+
+
+@njit(cache=True)
+def _median_of(values: np.ndarray, n: int) -> float:
+    return float(np.median(values[:n]))
+
+
+@njit(cache=True)
+def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
+    """``RocoExtractor._pass``: the two lists, Gb, the matching bins, slope and offsets."""
+    bin_m = prm[P_BIN]
+    res = prm[P_RES]
+    tol = prm[P_TOL]
+    min_w = prm[P_MIN_W]
+    max_w = prm[P_MAX_W]
+    min_bins = int(prm[P_MIN_BINS])
+    min_span = prm[P_MIN_SPAN]
+    subbin = prm[P_SUBBIN] > 0.0
+    fit = prm[P_FIT] > 0.0
+    tangent = prm[P_TANGENT] > 0.0
+    lo_q = int(prm[P_LO_Q])
+    hi_q = int(prm[P_HI_Q])
+    tol_q = int(prm[P_TOL_Q])
+    n = x.size
+    c = math.cos(theta)
+    s = math.sin(theta)
+    u = np.empty(n)
+    v = np.empty(n)
+    umin = np.inf
+    for i in range(n):
+        u[i] = x[i] * c + y[i] * s
+        v[i] = y[i] * c - x[i] * s
+        if u[i] < umin:
+            umin = u[i]
+    u0 = math.floor(umin / bin_m) * bin_m
+    inv = 1.0 / bin_m
+    k = np.empty(n, dtype=np.intp)
+    nb = 0
+    for i in range(n):
+        k[i] = int((u[i] - u0) * inv)
+        if k[i] + 1 > nb:
+            nb = k[i] + 1
+    left = np.full(nb, -np.inf)
+    right = np.full(nb, np.inf)
+    for i in range(n):
+        if v[i] > left[k[i]]:
+            left[k[i]] = v[i]
+        if v[i] < right[k[i]]:
+            right[k[i]] = v[i]
+    diff = left - right
+    ub_left = np.empty(nb)
+    ub_right = np.empty(nb)
+    for b in range(nb):
+        ub_left[b] = u0 + (b + 0.5) * bin_m
+        ub_right[b] = ub_left[b]
+    match = np.zeros(nb, dtype=np.bool_)
+    empty = (1, 0.0, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0, 0.0, 0.0)
+    # The frequency distribution of the differences; its mode (within the tolerance) is Gb.
+    nh = hi_q - lo_q + 1
+    n_usable = 0
+    for b in range(nb):
+        d = diff[b]
+        if d >= min_w and d <= max_w:
+            n_usable += 1
+            q = int(np.rint(d * (1.0 / res))) - lo_q
+            if q + 1 > nh:
+                nh = q + 1
+    if n_usable < min_bins:
+        return empty
+    hist = np.zeros(nh)
+    for b in range(nb):
+        d = diff[b]
+        if d >= min_w and d <= max_w:
+            hist[int(np.rint(d * (1.0 / res))) - lo_q] += 1.0
+    mode = _smooth_argmax(hist, tol_q) if tol_q > 0 else int(np.argmax(hist))
+    gb = (mode + lo_q) * res
+    n_match = 0
+    for b in range(nb):
+        d = diff[b]
+        if d >= min_w and d <= max_w and abs(d - gb) <= tol + 0.5 * res:
+            match[b] = True
+            n_match += 1
+    if fit:
+        # Each list at its own wall's most frequent offset: a door or niche moves one list
+        # entry only, so per side the plain wall is the offset that runs furthest. Where the
+        # two give another width than Gb (a recess on one side and bumps on the other), the
+        # bins where both lists sit at them are the matching bins.
+        tol_q1 = int(prm[P_TOL_Q1])
+        cap = prm[P_SIDE_CAP] / bin_m
+        cl = _side_offset(left, True, res, tol_q1, min_bins, cap)
+        cr = _side_offset(right, False, res, tol_q1, min_bins, cap)
+        if np.isfinite(cl) and np.isfinite(cr):
+            width = cl - cr
+            if not (abs(width - gb) <= tol or not (min_w <= width <= max_w)):
+                both = np.zeros(nb, dtype=np.bool_)
+                n_both = 0
+                for b in range(nb):
+                    if (abs(left[b] - cl) <= tol and abs(right[b] - cr) <= tol
+                            and abs(diff[b] - width) <= tol):
+                        both[b] = True
+                        n_both += 1
+                if n_both >= min_bins and n_both >= 0.5 * n_match:
+                    match = both
+                    n_match = n_both
+    if n_match < min_bins:
+        return (2, 0.0, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0,
+                0.0, 0.0)
+    if n_match < prm[P_MIN_SUPPORT] * n_usable:
+        return (3, 0.0, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0,
+                0.0, 0.0)
+    hits = np.empty(n_match, dtype=np.intp)
+    j = 0
+    for b in range(nb):
+        if match[b]:
+            hits[j] = b
+            j += 1
+    kmin = hits[0]
+    kmax = hits[n_match - 1]
+    if subbin:
+        for i in range(n):
+            if v[i] == left[k[i]]:
+                ub_left[k[i]] = u[i]
+            if v[i] == right[k[i]]:
+                ub_right[k[i]] = u[i]
+    span = max(ub_left[kmax] - ub_left[kmin], ub_right[kmax] - ub_right[kmin])
+    if span < min_span:
+        return (4, span, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0,
+                0.0, 0.0)
+    dl = ub_left[kmax] - ub_left[kmin]
+    dr = ub_right[kmax] - ub_right[kmin]
+    slope_left = (left[kmax] - left[kmin]) / (dl if dl != 0.0 else bin_m)
+    slope_right = (right[kmax] - right[kmin]) / (dr if dr != 0.0 else bin_m)
+    slope = 0.5 * (slope_left + slope_right)
+    if fit and tangent:
+        slope = 0.0  # trust the seeded frame; the least-squares fit measures the rest
+    elif fit and n_match >= 8:
+        q = n_match // 4
+        ua = np.empty(q)
+        ubb = np.empty(q)
+        ma = np.empty(q)
+        mb = np.empty(q)
+        for i in range(q):
+            a = hits[i]
+            b = hits[n_match - q + i]
+            ua[i] = 0.5 * (ub_left[a] + ub_right[a])
+            ubb[i] = 0.5 * (ub_left[b] + ub_right[b])
+            ma[i] = 0.5 * (left[a] + right[a])
+            mb[i] = 0.5 * (left[b] + right[b])
+        du = np.median(ubb) - np.median(ua)
+        if du > 0.5 * min_span:
+            slope = (np.median(mb) - np.median(ma)) / du
+    if subbin:
+        acc = 0.0
+        for b in range(nb):
+            if match[b]:
+                acc += diff[b]
+        width = acc / n_match
+    else:
+        width = gb
+    width *= 1.0 / math.sqrt(1.0 + slope * slope)
+    ol = np.empty(n_match)
+    orr = np.empty(n_match)
+    for i in range(n_match):
+        b = hits[i]
+        ol[i] = left[b] - slope * ub_left[b]
+        orr[i] = right[b] - slope * ub_right[b]
+    c_left = np.median(ol)
+    c_right = np.median(orr)
+    if not (c_left > 0.0 > c_right):
+        return (5, 0.0, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0,
+                0.0, 0.0)
+    return (0, 0.0, u, v, k, left, right, ub_left, ub_right, match, kmin, kmax, width, slope,
+            c_left, c_right)
+
+
+@njit(cache=True)
+def _refit(u, v, lo, hi, slope, c_left, c_right, tol, sup_l, sup_r, width):  # noqa: ANN001, ANN202
+    """``RocoExtractor._refit`` + ``_fit``: parallel-line least squares over the selection."""
+    nl = 0
+    nr = 0
+    sul = 0.0
+    svl = 0.0
+    sur = 0.0
+    svr = 0.0
+    n = u.size
+    sel = np.zeros(n, dtype=np.int8)
+    for i in range(n):
+        if u[i] >= lo and u[i] <= hi:
+            r = v[i] - slope * u[i]
+            if abs(r - c_left) < tol:
+                sel[i] = 1
+                nl += 1
+                sul += u[i]
+                svl += v[i]
+            elif abs(r - c_right) < tol:
+                sel[i] = 2
+                nr += 1
+                sur += u[i]
+                svr += v[i]
+    if nl < 3 or nr < 3:
+        return slope, c_left, c_right, 0.0, 0.0, width
+    mul = sul / nl
+    mvl = svl / nl
+    mur = sur / nr
+    mvr = svr / nr
+    sxx = 0.0
+    sxy = 0.0
+    ul_lo = np.inf
+    ul_hi = -np.inf
+    ur_lo = np.inf
+    ur_hi = -np.inf
+    for i in range(n):
+        if sel[i] == 1:
+            du = u[i] - mul
+            sxx += du * du
+            sxy += du * (v[i] - mvl)
+            ul_lo = min(ul_lo, u[i])
+            ul_hi = max(ul_hi, u[i])
+        elif sel[i] == 2:
+            du = u[i] - mur
+            sxx += du * du
+            sxy += du * (v[i] - mvr)
+            ur_lo = min(ur_lo, u[i])
+            ur_hi = max(ur_hi, u[i])
+    if sxx <= 1e-9:
+        return slope, c_left, c_right, sup_l, sup_r, width
+    s = sxy / sxx
+    cl = mvl - s * mul
+    cr = mvr - s * mur
+    if not (cl > 0.0 > cr):
+        return slope, c_left, c_right, sup_l, sup_r, width
+    return s, cl, cr, ul_hi - ul_lo, ur_hi - ur_lo, (cl - cr) / math.sqrt(1.0 + s * s)
+
+
+@njit(cache=True)
+def _coverage(u, r, c, tol, cap, side_left, mid):  # noqa: ANN001, ANN202 - numba kernel
+    """Length of corridor along which the points of one side lie on the line ``r = c``.
+
+    Consecutive points on the line (in scan order) add their distance along the corridor,
+    at most ``cap``: a wall seen far ahead at grazing angles counts as fully as one close by.
+    """
+    cov = 0.0
+    prev = np.nan
+    for i in range(u.size):
+        if (r[i] > mid) != side_left or abs(r[i] - c) >= tol:
+            continue
+        if np.isfinite(prev):
+            cov += min(abs(u[i] - prev), cap)
+        prev = u[i]
+    return cov
+
+
+@njit(cache=True)
+def _longest_wall(u, v, slope, c_left, c_right, prm, lp):  # noqa: ANN001, ANN202
+    """Per side, the wall-parallel line the side's points cover furthest (``wall_check``).
+
+    A list entry per bin lets a recess close by (a niche, filling every bin) outvote the wall
+    far ahead (a few points per metre at grazing angles), and the fit then sits on the
+    niche's back. Candidates are the most frequent offsets ``min_depth`` to ``max_bump``
+    behind or in front of the fitted wall; one that covers more of the corridor than the
+    fitted line (by the factor ``P_WALL_MARGIN``) is the wall.
+    """
+    tol = prm[P_FIT_TOL]
+    res = prm[P_RES]
+    cap = prm[P_COVER_CAP]
+    margin = prm[P_WALL_MARGIN]
+    min_depth = lp[L_MIN_DEPTH]
+    max_bump = lp[L_MAX_BUMP]
+    tol_q = int(prm[P_TOL_Q1])
+    n = u.size
+    r = np.empty(n)
+    for i in range(n):
+        r[i] = v[i] - slope * u[i]
+    mid = 0.5 * (c_left + c_right)
+    nq = int(max_bump / res) + 1
+    out_l = c_left
+    out_r = c_right
+    for side_left in (True, False):
+        c = c_left if side_left else c_right
+        sign = 1.0 if side_left else -1.0
+        hist = np.zeros(2 * nq + 1)
+        for i in range(n):
+            if (r[i] > mid) != side_left:
+                continue
+            dev = sign * (r[i] - c)  # > 0: behind the fitted wall
+            if abs(dev) < min_depth or abs(dev) > max_bump:
+                continue
+            hist[int(np.rint(dev / res)) + nq] += 1.0
+        if hist.sum() < 3.0:
+            continue
+        arg = _smooth_argmax(hist, tol_q)
+        sw = 0.0
+        sq = 0.0
+        for q in range(max(arg - tol_q, 0), min(arg + tol_q + 1, hist.size)):
+            sw += hist[q]
+            sq += hist[q] * (q - nq)
+        c_alt = c + sign * (sq / sw) * res
+        if side_left and not c_alt > 0.0 or not side_left and not c_alt < 0.0:
+            continue
+        here = _coverage(u, r, c, tol, cap, side_left, mid)
+        there = _coverage(u, r, c_alt, tol, cap, side_left, mid)
+        if there > margin * here:
+            if side_left:
+                out_l = c_alt
+            else:
+                out_r = c_alt
+    return out_l, out_r
+
+
+@njit(cache=True)
+def solve(x_m, y_m, theta0, seeded, prm, lp):  # noqa: ANN001, ANN201 - numba kernel
+    """Validation, the seed and ``RocoExtractor._iterate``: the final pass of one scan.
+
+    Returns ``(status, value, theta, slope, width, c_left, c_right, kmin, kmax, u, v, k,
+    left, right, ub_left, ub_right)``; ``status`` 0 is a corridor, else a key of
+    :data:`REASONS` (``value`` fills its number).
+    """
+    n_all = x_m.size
+    max_along = prm[P_MAX_ALONG]
+    x = np.empty(n_all)
+    y = np.empty(n_all)
+    n = 0
+    for i in range(n_all):
+        a = x_m[i]
+        b = y_m[i]
+        if np.isfinite(a) and np.isfinite(b) and abs(a) < max_along and abs(b) < max_along:
+            x[n] = a
+            y[n] = b
+            n += 1
+    x = x[:n]
+    y = y[:n]
+    e = np.empty(0)
+    ek = np.empty(0, dtype=np.intp)
+    if n < int(prm[P_MIN_POINTS]):
+        return (7 if n == 0 else 8, float(n), 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, e, e, ek, e, e,
+                e, e)
+    theta = theta0
+    if prm[P_TANGENT] > 0.0 and not seeded:
+        theta = tangent_seed(x, y, theta, int(prm[P_MIN_POINTS]), prm[P_MAX_ORIENT])
+    fit = prm[P_FIT] > 0.0
+    rounds = max(int(prm[P_MAX_ITER]) if prm[P_ITERATE] > 0.0 else 1, 1)
+    bin_m = prm[P_BIN]
+    for i in range(rounds):
+        (status, value, u, v, k, left, right, ub_left, ub_right, match, kmin, kmax, width,
+         slope, c_left, c_right) = _one_pass(x, y, theta, prm)
+        if status != 0:
+            return (status, value, theta, 0.0, 0.0, 0.0, 0.0, 0, 0, e, e, ek, e, e, e, e)
+        if fit:
+            lo = min(ub_left[kmin], ub_right[kmin]) - bin_m
+            hi = max(ub_left[kmax], ub_right[kmax]) + bin_m
+            sup_l = np.inf
+            sup_r = np.inf
+            for _ in range(2):
+                slope, c_left, c_right, sup_l, sup_r, width = _refit(
+                    u, v, lo, hi, slope, c_left, c_right, prm[P_FIT_TOL], sup_l, sup_r, width
+                )
+            if prm[P_WALL_MARGIN] > 0.0:
+                cl, cr = _longest_wall(u, v, slope, c_left, c_right, prm, lp)
+                if cl != c_left or cr != c_right:
+                    c_left = cl
+                    c_right = cr
+                    # The matching span is now where the lists sit on the new walls.
+                    tol = prm[P_FIT_TOL]
+                    k_lo = -1
+                    k_hi = -1
+                    for b in range(left.size):
+                        if (abs(left[b] - slope * ub_left[b] - cl) < tol
+                                or abs(right[b] - slope * ub_right[b] - cr) < tol):
+                            if k_lo < 0:
+                                k_lo = b
+                            k_hi = b
+                    if k_lo >= 0:
+                        kmin = k_lo
+                        kmax = k_hi
+                        lo = min(ub_left[kmin], ub_right[kmin]) - bin_m
+                        hi = max(ub_left[kmax], ub_right[kmax]) + bin_m
+                    for _ in range(2):
+                        slope, c_left, c_right, sup_l, sup_r, width = _refit(
+                            u, v, lo, hi, slope, c_left, c_right, prm[P_FIT_TOL], sup_l,
+                            sup_r, width,
+                        )
+            if min(sup_l, sup_r) < 0.5 * prm[P_MIN_SPAN]:
+                return (6, 0.0, theta, 0.0, 0.0, 0.0, 0.0, 0, 0, e, e, ek, e, e, e, e)
+        delta = math.atan(slope)
+        if abs(delta) < prm[P_CONVERGED] or i == rounds - 1:
+            return (0, 0.0, theta, slope, width, c_left, c_right, kmin, kmax, u, v, k, left,
+                    right, ub_left, ub_right)
+        theta = theta + delta
+    return (1, 0.0, theta, 0.0, 0.0, 0.0, 0.0, 0, 0, e, e, ek, e, e, e, e)
+
+
+@njit(cache=True)
+def _classify(recess, extent, depth, lp):  # noqa: ANN001, ANN202 - numba kernel
+    """``classify_recess`` / ``classify_bump`` of :mod:`plugins.features.corridor`."""
+    if recess:
+        if depth >= lp[L_BRANCH_DEPTH] and extent >= lp[L_BRANCH_MIN]:
+            return K_BRANCH
+        if lp[L_DOOR_MIN] <= extent <= lp[L_DOOR_MAX]:
+            return K_DOOR
+        return K_NICHE
+    if extent <= lp[L_EXT_MAX]:
+        return K_EXTINGUISHER
+    return K_PROTRUSION
+
+
+@njit(cache=True)
+def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, lp):  # noqa: ANN001, ANN201
+    """``find_landmarks``: records ``(kind, u, v, extent, side, depth)``, the end, bump points.
+
+    ``side`` is 0 (none), 1 (left), 2 (right). Returns ``(records, until_u, bump_points)``.
+    """
+    n = u.size
+    min_depth = lp[L_MIN_DEPTH]
+    max_bump = lp[L_MAX_BUMP]
+    edge_gap = lp[L_EDGE_GAP]
+    want = lp[L_WANT] > 0.0
+    out = np.empty((16, 6))
+    n_out = 0
+    r_pt = np.empty(n)  # the point's offset from the centre frame line: v - slope * u
+    dev_l = np.empty(n)
+    dev_r = np.empty(n)
+    mid = 0.5 * (c_left + c_right)
+    for i in range(n):
+        r_pt[i] = v[i] - slope * u[i]
+        dev_l[i] = r_pt[i] - c_left
+        dev_r[i] = c_right - r_pt[i]
+    until = np.inf
+    # End of corridor: points across the corridor in neighbouring bins, without a wide gap.
+    clear = max_bump
+    band = (c_left - c_right) - 2.0 * clear
+    nb = left.size
+    n_in = 0
+    for i in range(n):
+        if dev_l[i] < -clear and dev_r[i] < -clear:
+            n_in += 1
+    if band > 0.2 and n_in >= int(lp[L_END_POINTS]):
+        vmax = np.full(nb + 2, -np.inf)
+        vmin = np.full(nb + 2, np.inf)
+        for i in range(n):
+            if dev_l[i] < -clear and dev_r[i] < -clear:
+                b = k[i] + 1
+                vmax[b] = max(vmax[b], r_pt[i])
+                vmin[b] = min(vmin[b], r_pt[i])
+        tried = 0
+        vs = np.empty(n)
+        us = np.empty(n)
+        for kk in range(nb):
+            if tried >= 3:
+                break
+            hi3 = max(max(vmax[kk], vmax[kk + 1]), vmax[kk + 2])
+            lo3 = min(min(vmin[kk], vmin[kk + 1]), vmin[kk + 2])
+            if not (hi3 - lo3 >= lp[L_END_COVER] * band):
+                continue
+            tried += 1
+            m = 0
+            for i in range(n):
+                if dev_l[i] < -clear and dev_r[i] < -clear and abs(k[i] - kk) <= 1:
+                    vs[m] = r_pt[i]
+                    us[m] = u[i]
+                    m += 1
+            if m < int(lp[L_END_POINTS]):
+                continue
+            srt = np.sort(vs[:m])
+            gap = 0.0
+            for j in range(m - 1):
+                gap = max(gap, srt[j + 1] - srt[j])
+            if gap > 0.3 * band:
+                continue
+            u_end = np.median(us[:m])
+            n_beyond = 0
+            for i in range(n):
+                if (abs(dev_l[i]) < min_depth or abs(dev_r[i]) < min_depth) and (
+                        u[i] > u_end + 0.5):
+                    n_beyond += 1
+            if n_beyond >= 3:
+                continue  # the walls go on behind it: an obstacle, not the end
+            until = u_end
+            if want:
+                out[n_out, 0] = K_END
+                out[n_out, 1] = u_end
+                out[n_out, 2] = mid + slope * u_end
+                out[n_out, 3] = c_left - c_right
+                out[n_out, 4] = 0
+                out[n_out, 5] = 0.0
+                n_out += 1
+            break
+    bump = np.zeros(n, dtype=np.bool_)
+    if not want:
+        return out[:n_out], until, bump
+    pts = np.zeros(n, dtype=np.bool_)
+    buf = np.empty(n)
+    sel = np.empty(n, dtype=np.intp)  # the indices of the points in pts
+    n_prev = 0
+    # The points bucketed by bin (a counting sort), so a run visits only its own bins.
+    bstart = np.zeros(nb + 1, dtype=np.intp)
+    for i in range(n):
+        bstart[k[i] + 1] += 1
+    for b in range(nb):
+        bstart[b + 1] += bstart[b]
+    order = np.empty(n, dtype=np.intp)
+    fill = bstart[:-1].copy()
+    for i in range(n):
+        order[fill[k[i]]] = i
+        fill[k[i]] += 1
+    for side in (1, 2):
+        sign = 1.0 if side == 1 else -1.0
+        lst = left if side == 1 else right
+        ub = ub_left if side == 1 else ub_right
+        c_wall = c_left if side == 1 else c_right
+        dev_pts = dev_l if side == 1 else dev_r
+        # The runs of bins behind (+1) or in front of (-1) this wall.
+        idx = np.empty(nb, dtype=np.intp)
+        m = 0
+        for b in range(nb):
+            d = sign * (lst[b] - (slope * ub[b] + c_wall))
+            if np.isfinite(d) and d >= -max_bump and ub[b] < until - 0.2:
+                idx[m] = b
+                m += 1
+        if m < 2:
+            continue
+        lab = np.empty(m, dtype=np.intp)
+        for j in range(m):
+            b = idx[j]
+            d = sign * (lst[b] - (slope * ub[b] + c_wall))
+            lab[j] = 1 if d >= min_depth else (-1 if d <= -min_depth else 0)
+        # This side's wall points, sorted along the corridor (for the edges of the runs).
+        n_wall = 0
+        for i in range(n):
+            on_side = (r_pt[i] > mid) if side == 1 else not (r_pt[i] > mid)
+            if on_side and abs(dev_pts[i]) < min_depth:
+                buf[n_wall] = u[i]
+                n_wall += 1
+        wall_u = np.sort(buf[:n_wall])
+        for t in range(n_prev):
+            pts[sel[t]] = False
+        n_prev = 0
+        run_of_bin = np.full(nb, -1, dtype=np.intp)
+        starts = np.empty(m, dtype=np.intp)
+        ends = np.empty(m, dtype=np.intp)
+        n_runs = 0
+        for j in range(m):
+            if j == 0 or lab[j] != lab[j - 1] or ub[idx[j]] - ub[idx[j - 1]] > edge_gap:
+                starts[n_runs] = j
+                if n_runs > 0:
+                    ends[n_runs - 1] = j
+                n_runs += 1
+            run_of_bin[idx[j]] = n_runs - 1
+        ends[n_runs - 1] = m
+        for r in range(n_runs):
+            lb = lab[starts[r]]
+            if lb == 0:
+                continue
+            k0 = idx[starts[r]] - 2
+            k1 = idx[ends[r] - 1] + 2
+            for t in range(n_prev):  # clear the previous run's points
+                pts[sel[t]] = False
+            n_prev = 0
+            n_pts = 0
+            n_run_around = 0
+            first = np.inf
+            last = -np.inf
+            i_first = -1
+            n_core = 0
+            for b in range(max(k0, 0), min(k1, nb - 1) + 1):
+                for t in range(bstart[b], bstart[b + 1]):
+                    i = order[t]
+                    on_side = (r_pt[i] > mid) if side == 1 else not (r_pt[i] > mid)
+                    if not on_side:
+                        continue
+                    in_run = run_of_bin[b] == r
+                    if in_run:
+                        n_run_around += 1
+                    dp = dev_pts[i]
+                    ok = dp >= min_depth if lb == 1 else (dp <= -min_depth and dp >= -max_bump)
+                    if ok:
+                        pts[i] = True
+                        sel[n_pts] = i
+                        n_pts += 1
+                        if u[i] < first or (u[i] == first and i < i_first):
+                            first = u[i]
+                            i_first = i
+                        if u[i] > last:
+                            last = u[i]
+                        if in_run:
+                            buf[n_core] = abs(dp)
+                            n_core += 1
+            n_prev = n_pts
+            if not _accept_run(u, r_pt, dev_pts, pts, sel, n_pts, n_run_around, first, last,
+                               buf, n_core, lb, lp):
+                continue
+            depth = np.median(buf[:n_core])
+            if lb == -1:
+                for t in range(n_pts):
+                    bump[sel[t]] = True
+            c_abs = abs(c_wall)
+            # The wall points of this side just before and after the run.
+            reach = edge_gap if lb == 1 else 3.0 * edge_gap
+            j0 = np.searchsorted(wall_u, first)  # wall_u[:j0] < first
+            n_before = j0 - np.searchsorted(wall_u, first - edge_gap, side="right")
+            before = wall_u[j0 - 1] if j0 > 0 and wall_u[j0 - 1] > first - reach else -np.inf
+            j1 = np.searchsorted(wall_u, last, side="right")  # wall_u[j1:] > last
+            n_after = np.searchsorted(wall_u, last + reach) - j1
+            after_min = wall_u[j1] if n_after > 0 else np.inf
+            ahead = first + last > 0.0  # the robot sees it from before (else from beyond)
+            if lb == 1:
+                if n_before == 0 or n_after == 0:
+                    continue  # an edge is out of sight: no reliable position
+                if lp[L_OCCLUSION] > 0.0 and _edge_occluded(i_first, pts, dev_pts, min_depth):
+                    continue  # its near edge hides behind a bump: no reliable position
+                if lp[L_OCCLUSION] > 0.0 and _back_extent(u, dev_pts, sel, n_pts) < lp[
+                        L_MIN_EXTENT]:
+                    continue  # only a jamb in sight (the back is in its shadow): not placed
+                v_first = abs(r_pt[i_first])
+                shadow = first * c_abs / v_first if v_first > 0 else first
+                start = 0.5 * (before + min(shadow, first))
+                end = last
+                kind = _classify(True, end - start, depth, lp)
+            else:
+                if lp[L_OCCLUSION] > 0.0 and _front_extent(u, dev_pts, sel, n_pts) < lp[
+                        L_MIN_EXTENT]:
+                    continue  # only a side face in sight (the front is not): not placed
+                # The far corner lies between the last bump point and the shadow edge it
+                # casts on the wall behind it (seen from before: after it; from beyond: before).
+                start = first
+                end = last
+                if ahead or lp[L_OCCLUSION] <= 0.0:
+                    if n_after > 0 and c_abs > depth:
+                        corner = after_min * (c_abs - depth) / c_abs
+                        if corner > last:
+                            end = 0.5 * (last + corner)
+                elif np.isfinite(before) and c_abs > depth:
+                    corner = before * (c_abs - depth) / c_abs
+                    if corner < first:
+                        start = 0.5 * (first + corner)
+                kind = _classify(False, end - start, depth, lp)
+            extent = end - start
+            if extent < lp[L_MIN_EXTENT]:
+                continue
+            if n_out == out.shape[0]:
+                grown = np.empty((2 * n_out, 6))
+                grown[:n_out] = out
+                out = grown
+            centre = 0.5 * (start + end)
+            out[n_out, 0] = kind
+            out[n_out, 1] = centre
+            out[n_out, 2] = c_wall + slope * centre
+            out[n_out, 3] = extent
+            out[n_out, 4] = side
+            out[n_out, 5] = depth
+            n_out += 1
+    return out[:n_out], until, bump
+
+
+@njit(cache=True)
+def _accept_run(u, r_pt, dev_pts, pts, sel, n_pts, n_run_around, first, last, buf, n_core,
+                lb, lp):  # noqa: ANN001, ANN202 - numba kernel
+    """The tests a run's points must pass to be a landmark (``buf[:n_core]``: core depths).
+
+    Enough points, most of the run's points off the wall, densely enough sampled to place
+    it; a bump also needs a flat face (its depths are replaced by their deviations) and must
+    hang on the wall.
+    """
+    if n_pts < int(lp[L_MIN_POINTS]):
+        return False
+    if n_pts < lp[L_MIN_SHARE] * n_run_around:
+        return False  # a few noisy extremes, not a step in the wall
+    if (last - first) > lp[L_MAX_SPACING] * (n_pts - 1):
+        return False  # too sparsely sampled to place it
+    if n_core == 0:
+        return False
+    if lb == -1:
+        depth = np.median(buf[:n_core])
+        dev = np.empty(n_core)
+        for j in range(n_core):
+            dev[j] = abs(buf[j] - depth)
+        if np.median(dev) > lp[L_FLATNESS]:
+            return False  # a round or ragged face: an obstacle by the wall, not a bump
+        if _free_standing(u, r_pt, dev_pts, pts, sel, n_pts, lp[L_MAX_BUMP],
+                          lp[L_ATTACH_GAP]):
+            return False  # its face runs on into the corridor: an object, not a bump
+    return True
+
+
+@njit(cache=True)
+def _back_extent(u, dev_pts, sel, n_sel):  # noqa: ANN001, ANN202 - numba kernel
+    """Extent along the corridor of a recess's deepest points (within 5 cm of the deepest).
+
+    A recess whose back lies wholly in the shadow of its near jamb shows only its far jamb:
+    points at one ``u`` at every depth, so the extent of its deepest points is about zero.
+    """
+    deepest = -np.inf
+    for t in range(n_sel):
+        deepest = max(deepest, dev_pts[sel[t]])
+    lo = np.inf
+    hi = -np.inf
+    for t in range(n_sel):
+        i = sel[t]
+        if dev_pts[i] >= deepest - 0.05:
+            lo = min(lo, u[i])
+            hi = max(hi, u[i])
+    return hi - lo
+
+
+@njit(cache=True)
+def _front_extent(u, dev_pts, sel, n_sel):  # noqa: ANN001, ANN202 - numba kernel
+    """Extent along the corridor of a bump's front (its points within 5 cm of the front)."""
+    front = np.inf
+    for t in range(n_sel):
+        front = min(front, dev_pts[sel[t]])
+    lo = np.inf
+    hi = -np.inf
+    for t in range(n_sel):
+        i = sel[t]
+        if dev_pts[i] <= front + 0.05:
+            lo = min(lo, u[i])
+            hi = max(hi, u[i])
+    return hi - lo
+
+
+@njit(cache=True)
+def _edge_occluded(i_edge, pts, dev_pts, min_depth):  # noqa: ANN001, ANN202
+    """Whether a scan-order neighbour of point ``i_edge`` (outside ``pts``) is in front of the wall.
+
+    The first point seen behind a wall should follow a wall point; a point standing in the
+    corridor there (a bump, a person) hides the true edge.
+    """
+    n = pts.size
+    for j in (i_edge - 1, i_edge + 1):
+        if 0 <= j < n and not pts[j] and dev_pts[j] <= -min_depth:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _free_standing(u, r_pt, dev_pts, pts, sel, n_sel, max_bump, gap):  # noqa: ANN001, ANN202
+    """Whether a bump's points continue, in scan order, into points deeper in the corridor.
+
+    A protrusion or an extinguisher hangs on the wall: its scan-order neighbours are wall,
+    jamb or its own face. A box or robot by the wall shows a face that runs on past
+    ``max_bump`` into the corridor within ``gap`` of the bump's points.
+    """
+    n = u.size
+    for t in range(n_sel):
+        i = sel[t]
+        for j in (i - 1, i + 1):
+            if j < 0 or j >= n or pts[j]:
+                continue
+            if dev_pts[j] < -max_bump and math.hypot(u[j] - u[i], r_pt[j] - r_pt[i]) < gap:
+                return True
+    return False
+
+
+@njit(cache=True)
+def obstacles(u, w, keep, left_m, right_m, until_u, op):  # noqa: ANN001, ANN201
+    """``find_obstacles`` over the kept points (``w`` = offset from the wall-parallel line).
+
+    ``op``: margin, gap, min_points, person_max, robot_max. Returns rows ``(cu, cv, extent,
+    class 0 person / 1 robot / 2 unknown, target_u, target_v, nearest)`` in the pass frame.
+    """
+    margin = op[0]
+    gap = op[1]
+    min_points = int(op[2])
+    n = u.size
+    pu = np.empty(n)
+    pv = np.empty(n)
+    m = 0
+    for i in range(n):
+        if not keep[i]:
+            continue
+        if w[i] < left_m - margin and w[i] > right_m + margin and u[i] > 0.05 and u[i] < until_u:
+            pu[m] = u[i]
+            pv[m] = w[i]
+            m += 1
+    out = np.empty((m // max(min_points, 1) + 1, 7))
+    n_out = 0
+    if m < min_points:
+        return out[:0]
+    a = 0
+    for j in range(1, m + 1):
+        if j < m and math.hypot(pu[j] - pu[j - 1], pv[j] - pv[j - 1]) <= gap:
+            continue
+        b = j  # cluster a .. b-1
+        if b - a >= min_points:
+            umin = np.inf
+            umax = -np.inf
+            vmin = np.inf
+            vmax = -np.inf
+            near = np.inf
+            su = 0.0
+            sv = 0.0
+            for i in range(a, b):
+                umin = min(umin, pu[i])
+                umax = max(umax, pu[i])
+                vmin = min(vmin, pv[i])
+                vmax = max(vmax, pv[i])
+                near = min(near, math.hypot(pu[i], pv[i]))
+                su += pu[i]
+                sv += pv[i]
+            size = max(umax - umin, vmax - vmin)
+            gap_left = left_m - vmax
+            gap_right = vmin - right_m
+            out[n_out, 0] = su / (b - a)
+            out[n_out, 1] = sv / (b - a)
+            out[n_out, 2] = math.hypot(pu[b - 1] - pu[a], pv[b - 1] - pv[a])
+            out[n_out, 3] = 0.0 if size <= op[3] else (1.0 if size <= op[4] else 2.0)
+            out[n_out, 4] = umin
+            out[n_out, 5] = (
+                (left_m + vmax) / 2.0 if gap_left >= gap_right else (right_m + vmin) / 2.0
+            )
+            out[n_out, 6] = near
+            n_out += 1
+        a = j
+    return out[:n_out]
+
+
+@njit(cache=True)
+def scan_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want):  # noqa: ANN001, ANN201
+    """One whole ROCO scan in one compiled call: :func:`solve`, landmarks, obstacles.
+
+    ``want``: 0 nothing else, 1 landmarks and/or obstacles (``lp[L_WANT]`` says whether
+    landmark records are kept). Returns ``(status, value, theta, slope, width, c_left,
+    c_right, u_min, u_max, landmark records, obstacle rows)``: only scalars and two small
+    arrays cross back into Python.
+    """
+    (status, value, theta, slope, width, c_left, c_right, kmin, kmax, u, v, k, left, right,
+     ub_left, ub_right) = solve(x_m, y_m, theta0, seeded, prm, lp)
+    records = np.empty((0, 6))
+    rows = np.empty((0, 7))
+    if status != 0:
+        return status, value, theta, slope, width, c_left, c_right, 0.0, 0.0, records, rows
+    u_max = max(ub_left[kmax], ub_right[kmax])
+    u_min = min(ub_left[kmin], ub_right[kmin])
+    if want > 0:
+        records, until, bump = landmarks(u, v, k, left, right, ub_left, ub_right, slope,
+                                         c_left, c_right, lp)
+        if op[5] > 0.0:
+            w = v - slope * u
+            rows = obstacles(u, w, ~bump, c_left, c_right, until - 0.15, op)
+    return status, value, theta, slope, width, c_left, c_right, u_min, u_max, records, rows
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel with the types ROCO calls them with."""
+    from plugins.features.roco import RocoExtractor
+
+    x = np.linspace(0.5, 8.0, 40)
+    xs = np.concatenate([x, x])
+    ys = np.concatenate([np.full(40, 1.0), np.full(40, -1.0)])
+    RocoExtractor().extract_xy(xs, ys)
