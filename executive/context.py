@@ -257,8 +257,10 @@ class RobotState:
     """What the executive knows about the robot now (updated every cycle).
 
     ``corridor``/``along_m``/``lateral_m`` locate the robot in the corridor frame (the
-    estimated pose); ``payload`` names what it carries (``None`` when empty); ``line_seen``
-    is the optical line sensor; ``features``/``verdict`` are this cycle's layer II/I output.
+    estimated pose); ``lost`` is True while layer III searches for the pose (the other
+    fields then hold the last known one); ``payload`` names what it carries (``None`` when
+    empty); ``line_seen`` is the optical line sensor; ``features``/``verdict`` are this
+    cycle's layer II/I output.
     """
 
     pose: Pose = field(default_factory=Pose)
@@ -269,6 +271,7 @@ class RobotState:
     battery_fraction: float = 1.0
     payload: str | None = None
     line_seen: bool = False
+    lost: bool = False
     features: Features | None = None
     verdict: ZoneVerdict | None = None
 

@@ -6,8 +6,17 @@ blackboard (in the executive's namespace) under the keys of :data:`BLACKBOARD_KE
 behaviours (and ``$blackboard.KEY`` mission references) read them.
 
 Layer III runs a :class:`~executive.interfaces.Matcher` from the catalog (by default
-``dead_reckoning``, which corrects nothing, until the fuzzy matcher lands); a correction with
-positive confidence is applied to the estimated corridor position.
+``dead_reckoning``, which corrects nothing). With a matcher that can compare against the world
+model (``fuzzy``: it has ``compare(observed, expected)``) and a building in the context, the
+executive holds a :class:`~executive.localization.localizer.Localizer`: once per cycle it is
+stepped with the features and the scans' odometry (the floor taken from the robot state, which
+knows it from the elevator), and its estimate — pose, corridor, along, lateral, floor, lost —
+becomes the robot state and the blackboard's ``pose`` / ``corridor`` / ``along_m`` / ``floor``
+/ ``localization``. The localizer starts from the state's pose on the first cycle with
+odometry (or searches for it — kidnapped robot — when that pose is not in the state's
+corridor); :meth:`Executive.relocalize` restarts it. Without a localizer (``dead_reckoning``),
+a correction with positive confidence is applied to the state's corridor position, which the
+caller keeps up to date from odometry.
 """
 
 from __future__ import annotations
@@ -22,7 +31,7 @@ from py_trees.common import Access, Status
 
 from executive.context import RobotContext
 from executive.datalayer import DataLayer
-from executive.datatypes import Features, MotionCommand, PoseCorrection, Scan, ZoneState
+from executive.datatypes import Features, MotionCommand, Pose, PoseCorrection, Scan, ZoneState
 from executive.navigator import FuzzyNavigator
 from executive.pluginmanager import PluginCatalog, load_catalog
 
@@ -38,10 +47,13 @@ BLACKBOARD_KEYS: dict[str, str] = {
     "zone_verdict": "ZoneVerdict: free / warning / protection with the speed limit (layer I)",
     "features": "Features: corridor width, orientations, landmarks, obstacles (layer II)",
     "pose_correction": "PoseCorrection: matches and the correction applied (layer III)",
-    "pose": "Pose: the estimated pose after layer III",
-    "corridor": "int | None: the corridor the robot is in",
+    "pose": "Pose: the estimated pose after layer III (floor frame: x, y, yaw, floor)",
+    "corridor": "int | None: the corridor the robot is in (estimated)",
     "along_m": "float: the estimated distance along that corridor (m)",
+    "lateral_m": "float: the estimated offset from that corridor's centre line, left > 0 (m)",
     "floor": "int: the level index",
+    "localization": "Estimate | None: layer III's localizer result this cycle (pose, corridor,"
+                    " lost / corrected / rejected); None without a localizer or odometry",
     "battery_fraction": "float: battery charge in [0, 1]",
     "payload": "str | None: what the robot carries",
     "advice": "tuple[FuzzyStateVariable, ...]: the navigation advice in force (layer IV)",
@@ -57,6 +69,9 @@ class Executive:
 
     ``tree`` is a built py_trees tree (see :func:`executive.missions.build.build_tree`, with
     the same ``namespace``); ``extractor`` / ``matcher`` are catalog names (or instances).
+    ``localizer``: ``"auto"`` builds a :class:`~executive.localization.localizer.Localizer`
+    around the matcher when it has ``compare`` and the context has a building; ``None``
+    never uses one; or a localizer instance to use.
     """
 
     def __init__(
@@ -70,6 +85,7 @@ class Executive:
         navigator: FuzzyNavigator | None = None,
         namespace: str = "/",
         catalog: PluginCatalog | None = None,
+        localizer: Any = "auto",
     ) -> None:
         catalog = catalog if catalog is not None or not (
             isinstance(extractor, str) or isinstance(matcher, str)) else load_catalog()
@@ -80,6 +96,17 @@ class Executive:
                           if isinstance(extractor, str) else extractor)
         self.matcher = (catalog.get("matcher", matcher)()  # type: ignore[union-attr]
                         if isinstance(matcher, str) else matcher)
+        if isinstance(localizer, str):
+            if localizer != "auto":
+                raise ValueError(f"localizer: 'auto', None or a Localizer, not {localizer!r}")
+            localizer = None
+            if hasattr(self.matcher, "compare") and context.building is not None:
+                from executive.localization.localizer import Localizer
+
+                localizer = Localizer(context.building, matcher=self.matcher)
+        self.localizer = localizer
+        self._localizer_started = False
+        self._odometry: Pose | None = None
         self.navigator = navigator or FuzzyNavigator()
         self.blackboard = py_trees.blackboard.Client(name=f"executive:{context.robot}",
                                                      namespace=namespace)
@@ -119,15 +146,23 @@ class Executive:
         bb.set("features", features, overwrite=True)
         # layer III
         correction = PoseCorrection()
-        if features is not None:
+        estimate = None
+        if self.localizer is not None:
+            odometry = next((s.odometry for s in scans if s.odometry is not None), None)
+            if features is not None and odometry is not None:
+                estimate = self._localize(features, odometry, now_s)
+                correction = self.localizer.last_correction
+        elif features is not None:
             correction = self.matcher.match([features], features)
             if correction.confidence > 0.0 and (correction.corridor in (None, state.corridor)):
                 state.along_m += correction.d_along_m
                 state.lateral_m += correction.d_across_m
         bb.set("pose_correction", correction, overwrite=True)
+        bb.set("localization", estimate, overwrite=True)
         bb.set("pose", state.pose, overwrite=True)
         bb.set("corridor", state.corridor, overwrite=True)
         bb.set("along_m", state.along_m, overwrite=True)
+        bb.set("lateral_m", state.lateral_m, overwrite=True)
         bb.set("floor", state.floor, overwrite=True)
         bb.set("battery_fraction", state.battery_fraction, overwrite=True)
         bb.set("payload", state.payload, overwrite=True)
@@ -160,3 +195,43 @@ class Executive:
         self.command = command
         self.cycles += 1
         return command
+
+    # ----------------------------------------------------------------- layer III
+
+    def relocalize(self, pose: Pose | None = None) -> None:
+        """Restart the localizer at ``pose`` (a known pose, e.g. at the dock), or make it search
+        for the pose (``None``: the kidnapped robot) from the next cycle with odometry."""
+        if self.localizer is None:
+            raise ValueError("this executive has no localizer (matcher without compare)")
+        state = self.context.state
+        if pose is not None:
+            state.pose, state.floor = pose, pose.floor
+            found = self.localizer.vs.locate(pose, prefer=state.corridor)
+            state.corridor = found[0] if found is not None else None
+        else:
+            state.corridor = None
+        self._localizer_started = False
+
+    def _localize(self, features: Features, odometry: Pose, now_s: float) -> Any:
+        """Step the localizer; write its estimate into the robot state."""
+        state, loc = self.context.state, self.localizer
+        assert loc is not None
+        # the encoders know nothing of floors: the floor is the state's (the elevator's)
+        odometry = Pose(odometry.x_m, odometry.y_m, odometry.yaw_rad, state.floor)
+        if not self._localizer_started:
+            self._localizer_started = True
+            start = Pose(state.pose.x_m, state.pose.y_m, state.pose.yaw_rad, state.floor)
+            found = (loc.vs.locate(start, prefer=state.corridor)
+                     if state.corridor is not None else None)
+            if found is not None and found[0] == state.corridor:
+                loc.reset(start, odometry=odometry)
+            else:
+                loc.kidnap(floor=state.floor, odometry=odometry)
+        estimate = loc.step([features], odometry, stamp_s=now_s)
+        state.lost = estimate.lost
+        if not estimate.lost:
+            state.pose = estimate.pose
+            if estimate.corridor is not None:
+                state.corridor = estimate.corridor
+                state.along_m, state.lateral_m = estimate.along_m, estimate.lateral_m
+        return estimate

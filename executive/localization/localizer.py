@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import structlog
 
-from executive.datatypes import Features, LandmarkType, Pose, wrap_angle
+from executive.datatypes import Features, LandmarkType, Pose, PoseCorrection, wrap_angle
 from executive.localization.odometry import DeadReckoning, relative
 from executive.localization.virtual_sensor import TYPE_CODE, VirtualSensor
 from executive.spatialdb.model import Building
@@ -54,6 +54,9 @@ class Estimate:
     rejected: bool = False
 
 
+_NO_CORRECTION = PoseCorrection()
+
+
 def _matcher() -> object:
     from executive.pluginmanager import load_catalog
 
@@ -66,6 +69,8 @@ class Localizer:
     ``matcher`` is a matcher with ``compare(observed, expected)`` (default: ``fuzzy`` from
     the catalog); ``every_m`` the driven distance between corrections; ``min_samples`` how
     many cycles of a metre must have determined a part of the correction to apply it.
+    ``last_correction`` is the matcher's result of the latest step (with its corridor; empty
+    when the step compared nothing) — what the matcher saw, not what was applied.
     """
 
     def __init__(
@@ -103,6 +108,7 @@ class Localizer:
         self._next_m = every_m
         self._bad_metres = 0
         self._sample_corridor: int | None = None
+        self.last_correction = PoseCorrection()
 
     # ----------------------------------------------------------------- state
 
@@ -137,9 +143,9 @@ class Localizer:
     def step(self, features: Sequence[Features], odometry: Pose, *,
              stamp_s: float = 0.0) -> Estimate:
         """One cycle: dead reckoning, matching, and (once per metre) a correction."""
-        before = self.dr.pose
         last = self.dr._last
         pose = self.dr.update(odometry)
+        self.last_correction = _NO_CORRECTION
         usable = [f for f in features if f.corridor]
         if self.search is not None:
             step = relative(last, odometry) if last is not None else Pose()
@@ -149,7 +155,6 @@ class Localizer:
                 log.info("localization_found", layer="III", corridor=self.corridor,
                          along_m=round(self.along_m, 3))
             return self._estimate()
-        del before
         self._locate()
         if self.corridor is None:
             return self._estimate()
@@ -165,6 +170,10 @@ class Localizer:
             # only office corridors: junctions and halls are too wide for layer II's walls
             res = self.matcher.compare(usable, expected)  # type: ignore[attr-defined]
             c = res.correction
+            self.last_correction = PoseCorrection(
+                matches=c.matches, contradictions=c.contradictions, d_along_m=c.d_along_m,
+                d_across_m=c.d_across_m, d_yaw_rad=c.d_yaw_rad, confidence=c.confidence,
+                corridor=self.corridor)
             axis = cmap.orientation_rad + (0.0 if math.cos(heading) >= 0.0 else math.pi)
             self._samples.append((
                 c.d_along_m if res.along_confidence >= 0.3 else math.nan,

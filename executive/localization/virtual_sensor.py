@@ -21,6 +21,7 @@ corridor axis.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -231,6 +232,23 @@ def build_corridor_map(building: Building, corridor: Corridor, *,
     )
 
 
+#: One row of a corridor as :meth:`VirtualSensor.expected` reads it: row index, type, centre
+#: along, extent, side (-1 right, +1 left, 0 end), depth (absolute, 0 if unknown), lateral of
+#: the face (the wall line for an opening).
+_ViewRow = tuple[int, LandmarkType, float, float, int, float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class _ViewTable:
+    """A corridor's rows for the per-cycle query: wall rows sorted by centre, end rows with
+    their direction (``+1``: seen when looking towards growing along)."""
+
+    cmap: CorridorMap
+    centres_m: list[float]
+    walls: list[_ViewRow]
+    ends: list[tuple[_ViewRow, int]]
+
+
 class VirtualSensor:
     """Expected corridor features at a pose, from the spatial database (layer III).
 
@@ -247,6 +265,7 @@ class VirtualSensor:
         self._maps: dict[int, CorridorMap] = {}
         self._floor_segments: dict[int, np.ndarray] = {}
         self._locate_table: np.ndarray | None = None
+        self._tables: dict[int, _ViewTable] = {}
 
     # ----------------------------------------------------------------- tables
 
@@ -310,45 +329,68 @@ class VirtualSensor:
 
     # ----------------------------------------------------------------- expectations
 
+    def _view_table(self, number: int) -> _ViewTable:
+        """The (cached) rows of corridor ``number`` as plain floats, for :meth:`expected`."""
+        found = self._tables.get(number)
+        if found is None:
+            m = self.corridor_map(number)
+            half = m.width_m / 2.0
+            rows: list[_ViewRow] = []
+            for i in range(len(m.types)):
+                face, side, depth = float(m.faces_m[i]), int(m.sides[i]), float(m.depths_m[i])
+                rows.append((i, TYPE_ORDER[int(m.types[i])], float(m.centres_m[i]),
+                             float(m.extents_m[i]), side,
+                             abs(depth) if math.isfinite(depth) else 0.0,
+                             face if math.isfinite(face) else side * half))
+            walls = sorted((r for r in rows if r[4] != 0), key=lambda r: r[2])
+            n_end = len(m.ends_m)
+            ends = [(r, int(m.end_dirs[k])) for k, r in enumerate(rows[len(rows) - n_end:])]
+            found = _ViewTable(m, [r[2] for r in walls], walls, ends)
+            self._tables[number] = found
+        return found
+
     def expected(self, corridor: int, along_m: float, lateral_m: float, heading_rad: float,
                  *, stamp_s: float = 0.0) -> Features:
         """The features expected at ``along_m``/``lateral_m`` with ``heading_rad`` relative to
-        the axis of ``corridor`` (robot frame, as layer II would report them)."""
-        m = self.corridor_map(corridor)
+        the axis of ``corridor`` (robot frame, as layer II would report them).
+
+        The wall landmarks in view come from a bisection of the corridor's rows sorted by
+        centre; of the end candidates only the nearest in each direction can be seen.
+        """
+        table = self._view_table(corridor)
+        m = table.cmap
         wall = wrap_half(-heading_rad)
         cos_h, sin_h = math.cos(heading_rad), math.sin(heading_rad)
         forward = 1 if cos_h >= 0.0 else -1
-        rel = m.centres_m - along_m
-        lo = -self.view_m if self.rear else 0.0
-        reach = np.where(m.sides == 0, 25.0, self.view_m)
-        view = (forward * rel >= lo) & (forward * rel <= reach)
-        is_end = m.sides == 0
-        end_rows = np.flatnonzero(is_end)
-        # Only the nearest end candidate in each direction can be seen.
-        keep_end = np.zeros(len(m.types), dtype=bool)
-        for d in (1, -1):
-            rows = end_rows[(m.end_dirs[end_rows - end_rows[0]] == d)
-                            & (d * rel[end_rows] > 0.0)] if len(end_rows) else end_rows
-            if len(rows):
-                keep_end[rows[np.argmin(d * rel[rows])]] = True
-        select = np.flatnonzero(view & (~is_end | keep_end))
-        d_lat = np.where(np.isfinite(m.faces_m[select]),
-                         m.faces_m[select], m.sides[select] * (m.width_m / 2.0)) - lateral_m
-        d_along = rel[select]
-        # corridor frame -> robot frame (rotate by -heading)
-        x = d_along * cos_h + d_lat * sin_h
-        y = -d_along * sin_h + d_lat * cos_h
-        landmarks = tuple(
-            Landmark(
-                type=TYPE_ORDER[int(m.types[i])],
-                x_m=float(x[k]),
-                y_m=float(y[k]),
-                extent_m=float(m.extents_m[i]),
-                side=_side_name(int(m.sides[i]) * forward),
-                depth_m=float(abs(m.depths_m[i])) if math.isfinite(m.depths_m[i]) else 0.0,
-            )
-            for k, i in enumerate(select.tolist())
-        )
+        view = self.view_m
+        behind = view if self.rear else 0.0
+        lo, hi = (along_m - behind, along_m + view) if forward > 0 else (along_m - view,
+                                                                         along_m + behind)
+        centres = table.centres_m
+        chosen = table.walls[bisect_left(centres, lo):bisect_right(centres, hi)]
+        nearest: dict[int, tuple[float, _ViewRow]] = {}
+        for row, d in table.ends:
+            ahead = d * (row[2] - along_m)
+            if ahead > 0.0 and (d not in nearest or ahead < nearest[d][0]):
+                nearest[d] = (ahead, row)
+        for _ahead, row in nearest.values():
+            rel = forward * (row[2] - along_m)
+            if -behind <= rel <= 25.0:
+                chosen.append(row)
+        chosen.sort()
+        landmarks = []
+        for _i, kind, centre, extent, side, depth, face in chosen:
+            d_along = centre - along_m
+            d_lat = face - lateral_m
+            sign = side * forward
+            landmarks.append(Landmark(
+                type=kind,
+                x_m=d_along * cos_h + d_lat * sin_h,
+                y_m=-d_along * sin_h + d_lat * cos_h,
+                extent_m=extent,
+                side="left" if sign > 0 else ("right" if sign < 0 else None),
+                depth_m=depth,
+            ))
         half = m.width_m / 2.0
         right = half + forward * lateral_m
         left = half - forward * lateral_m
@@ -360,10 +402,10 @@ class VirtualSensor:
             wall_orientation_rad=wall,
             robot_orientation_rad=-wall,
             navigation_orientation_rad=wall,
-            quality_m=2.0 * self.view_m,
+            quality_m=2.0 * view,
             right_wall_m=right,
             left_wall_m=left,
-            landmarks=landmarks,
+            landmarks=tuple(landmarks),
         )
 
     def expected_at(self, pose: Pose, *, prefer: int | None = None,

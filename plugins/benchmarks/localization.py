@@ -11,14 +11,17 @@ Figures (the issue's contract):
   a random pose in a random office corridor with the pose unknown (the floor known, as from
   the elevator's display: robobench's floors are built alike) and are in the right corridor
   with the position within ``KIDNAP_TOL_M`` and the heading within ``KIDNAP_TOL_DEG`` after
-  at most 10 m of driving;
+  10 m of driving (the robot drives to one end of the corridor, turns, drives to the other
+  end and so on, so every trial gets its 10 m; judged at the 10 m mark);
 - ``survey_recall`` / ``survey_position_err_p95_m``: the doors, niches and protrusions of the
   surveyed corridors found by :func:`executive.localization.survey.survey_corridor` from a
   ride with odometry poses, and the position error (start along) of those found;
-- ``matcher_step_ms``: the mean wall time of one ``FuzzyMatcher.match`` call on the rides.
+- ``matcher_step_ms``: the mean wall time of one fuzzy matcher step (``FuzzyMatcher.compare``
+  of the observed against the expected features, as the localizer calls it once per cycle)
+  over every cycle of the rides, interleaved with layers I and II as in the executive.
 
-The night-patrol scenario of the simulator is not measured here: its robots report the raw
-odometry pose (see docs/localization.md).
+The night-patrol scenario of the simulator is not measured here: its robots still set their
+state from raw odometry (see docs/localization.md, "Integration").
 """
 
 from __future__ import annotations
@@ -117,12 +120,16 @@ def kidnapped_trial(building: Any, seed: int, *, catalog: Any, vs: Any = None) -
     lateral = float(rng.uniform(-0.35, 0.35))
     forward = along < c.length_m / 2.0 if rng.random() < 0.8 else along >= c.length_m / 2.0
     floor = building.level_of(c)
-    # drive towards the far end, turn round 0.8 m before it, and drive back
-    end = c.length_m - 0.8 if forward else 0.8
-    x0, y0 = c.to_global(along, lateral)
-    x1, y1 = c.to_global(end, lateral)
-    x2, y2 = c.to_global(along, lateral)
-    wps = [(x0, y0, floor), (x1, y1, floor), (x2, y2, floor)]
+    # drive towards the chosen end, turn round 0.8 m before it, drive to the other end and so
+    # on until KIDNAP_DRIVE_M have been driven (a start near an end must still get the 10 m)
+    ends = (c.length_m - 0.8, 0.8) if forward else (0.8, c.length_m - 0.8)
+    wps = [(*c.to_global(along, lateral), floor)]
+    planned, at = 0.0, along
+    while planned < KIDNAP_DRIVE_M + 1.0:
+        end = ends[len(wps) % 2 == 0]
+        planned += abs(end - at)
+        at = end
+        wps.append((*c.to_global(end, lateral), floor))
     yaw0 = c.orientation_rad + (0.0 if forward else math.pi) + float(rng.normal(0.0, 0.03))
     sim = RideSimulator(building, noise_std_m=float(rng.uniform(0.01, 0.03)), seed=seed,
                         catalog=catalog)

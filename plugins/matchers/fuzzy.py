@@ -97,20 +97,36 @@ class MatchResult:
     width_degree: float = 0.0
 
 
-def _trapezoid(distance: np.ndarray | float, full: float, zero: float) -> np.ndarray:
+def _trapezoid(distance: float, full: float, zero: float) -> float:
     """1 up to ``full``, falling linearly to 0 at ``zero``."""
-    return np.clip((zero - np.abs(distance)) / (zero - full), 0.0, 1.0)
+    value = (zero - abs(distance)) / (zero - full)
+    return 1.0 if value >= 1.0 else (value if value > 0.0 else 0.0)
 
 
-def _side_code(side: str | None) -> int:
-    return 1 if side == "left" else (-1 if side == "right" else 0)
+_SIDE = {"left": 1, "right": -1, None: 0}
+_END = _CODE[LandmarkType.END_OF_CORRIDOR]
+_COMPAT: tuple[tuple[float, ...], ...] = tuple(tuple(row) for row in COMPATIBILITY.tolist())
+_WEIGHT: tuple[float, ...] = tuple(ALONG_WEIGHT.tolist())
 
 
-def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
-    order = np.argsort(values)
-    v, w = values[order], weights[order]
-    cum = np.cumsum(w)
-    return float(v[np.searchsorted(cum, 0.5 * cum[-1])])
+def _median(values: list[float]) -> float:
+    """The median of a short list (the mean of the middle two for an even count)."""
+    v = sorted(values)
+    n = len(v)
+    mid = n // 2
+    return v[mid] if n % 2 else 0.5 * (v[mid - 1] + v[mid])
+
+
+def _weighted_median(values: list[float], weights: list[float]) -> float:
+    """The first value (in order) at which the cumulative weight reaches half the total."""
+    pairs = sorted(zip(values, weights, strict=True))
+    half = 0.5 * sum(weights)
+    cum = 0.0
+    for value, weight in pairs:
+        cum += weight
+        if cum >= half:
+            return value
+    return pairs[-1][0]
 
 
 def wrap_half(angle_rad: float) -> float:
@@ -119,8 +135,18 @@ def wrap_half(angle_rad: float) -> float:
     return math.pi / 2 if wrapped == -math.pi / 2 else wrapped
 
 
+#: One landmark in the travel frame: index in its Features, along, side code, type code,
+#: extent, depth.
+_Row = tuple[int, float, int, int, float, float]
+
+
 class FuzzyMatcher(Matcher):
-    """Fuzzy matching of observed against expected corridor features, with a pose correction."""
+    """Fuzzy matching of observed against expected corridor features, with a pose correction.
+
+    A comparison sees a handful of landmarks per side (about 5 observed, 8 expected), so the
+    memberships are computed on plain floats over the candidate pairs (same wall, within
+    reach) rather than on numpy arrays, whose per-call overhead would dominate.
+    """
 
     name: ClassVar[str] = "fuzzy"
 
@@ -133,23 +159,27 @@ class FuzzyMatcher(Matcher):
 
     # ----------------------------------------------------------------- core
 
-    def _travel(self, features: Features, heading: float) -> tuple[np.ndarray, ...]:
-        """Landmarks as arrays in the travel frame: along, side, type, extent, depth, keep."""
-        lms = features.landmarks
-        n = len(lms)
-        x = np.fromiter((lm.x_m for lm in lms), np.float64, n)
-        y = np.fromiter((lm.y_m for lm in lms), np.float64, n)
-        ext = np.fromiter((lm.extent_m for lm in lms), np.float64, n)
-        depth = np.fromiter((lm.depth_m for lm in lms), np.float64, n)
-        side = np.fromiter((_side_code(lm.side) for lm in lms), np.int64, n)
-        kind = np.fromiter((_CODE.get(lm.type, 0) for lm in lms), np.int64, n)
+    def _travel(self, features: Features, heading: float) -> list[_Row]:
+        """The landmarks to match, in the travel frame (see :data:`_Row`).
+
+        A landmark cut by the edge of a scanner's view (beside the robot) is partial and
+        left out; so is one beyond ``view_m`` (30 m for an end of the corridor).
+        """
+        o = self.options
         c, s = math.cos(heading), math.sin(heading)
-        along = x * c - y * s
-        is_end = kind == _CODE[LandmarkType.END_OF_CORRIDOR]
-        # A landmark cut by the edge of a scanner's view (beside the robot) is partial.
-        keep = is_end | (np.abs(x) - 0.5 * ext >= self.options.partial_margin_m)
-        keep &= np.abs(along) <= np.where(is_end, 30.0, self.options.view_m)
-        return along, side, kind, ext, depth, keep
+        margin, view = o.partial_margin_m, o.view_m
+        rows: list[_Row] = []
+        for i, lm in enumerate(features.landmarks):
+            x = lm.x_m
+            kind = _CODE.get(lm.type, 0)
+            along = x * c - lm.y_m * s
+            if kind == _END:
+                if abs(along) > 30.0:
+                    continue
+            elif abs(x) - 0.5 * lm.extent_m < margin or abs(along) > view:
+                continue
+            rows.append((i, along, _SIDE.get(lm.side, 0), kind, lm.extent_m, lm.depth_m))
+        return rows
 
     def compare(self, observed: Sequence[Features], expected: Features) -> MatchResult:
         """Compare each observed Features (one per scanner) with ``expected``; fuse them."""
@@ -157,8 +187,11 @@ class FuzzyMatcher(Matcher):
         if not expected.corridor:
             return MatchResult(PoseCorrection())
         exp_heading = -expected.wall_orientation_rad  # robot vs axis (mod pi)
-        e_along, e_side, e_kind, e_ext, _e_depth, e_keep = self._travel(expected, exp_heading)
-        e_rows = np.flatnonzero(e_keep)
+        e_rows = self._travel(expected, exp_heading)
+        full, zero = o.position_full_m, o.position_zero_m
+        slope = 1.0 / (zero - full)
+        near_m, strong_m, floor = o.contradiction_m, o.strong_depth_m, o.extent_floor
+        min_degree = o.min_degree
         matches: list[Match] = []
         deltas: list[float] = []
         weights: list[float] = []
@@ -166,10 +199,12 @@ class FuzzyMatcher(Matcher):
         acrosses: list[float] = []
         width_deg = 0.0
         contradictions = 0
+        exp_across = 0.5 * (expected.right_wall_m - expected.left_wall_m)
         for f in observed:
             if not f.corridor or not math.isfinite(f.wall_orientation_rad):
                 continue
-            w_deg = float(_trapezoid(f.width_m - expected.width_m, o.width_full_m, o.width_zero_m))
+            w_deg = float(_trapezoid(f.width_m - expected.width_m, o.width_full_m,
+                                     o.width_zero_m))
             width_deg = max(width_deg, w_deg)
             if w_deg <= 0.0:
                 contradictions += 1
@@ -178,56 +213,64 @@ class FuzzyMatcher(Matcher):
             if f.quality_m >= o.min_quality_m:
                 yaws.append(d_yaw)
                 if math.isfinite(f.right_wall_m) and math.isfinite(f.left_wall_m):
-                    acrosses.append(0.5 * (f.right_wall_m - f.left_wall_m)
-                                    - 0.5 * (expected.right_wall_m - expected.left_wall_m))
+                    acrosses.append(0.5 * (f.right_wall_m - f.left_wall_m) - exp_across)
             if not f.landmarks:
                 continue
-            along, side, kind, ext, depth, keep = self._travel(f, exp_heading + d_yaw)
-            rows = np.flatnonzero(keep)
-            if not len(rows):
+            rows = self._travel(f, exp_heading + d_yaw)
+            if not rows:
                 continue
-            if not len(e_rows):
-                contradictions += int(np.sum((depth[rows] >= o.strong_depth_m)
-                                             & (np.abs(along[rows]) <= 4.0)))
+            if not e_rows:
+                contradictions += sum(1 for r in rows if r[5] >= strong_m and abs(r[1]) <= 4.0)
                 continue
-            da = e_along[e_rows][None, :] - along[rows][:, None]
-            same_side = side[rows][:, None] == e_side[e_rows][None, :]
-            pos = _trapezoid(da, o.position_full_m, o.position_zero_m)
-            typ = COMPATIBILITY[kind[rows][:, None], e_kind[e_rows][None, :]]
-            ee = e_ext[e_rows][None, :]
-            extent = 1.0 - np.minimum(np.abs(ext[rows][:, None] - ee) / np.maximum(ee, 0.3), 1.0)
-            is_end = kind[rows][:, None] == _CODE[LandmarkType.END_OF_CORRIDOR]
-            extent = np.where(is_end, 1.0, np.maximum(extent, o.extent_floor))
-            degree = np.minimum(np.minimum(pos, typ), extent) * same_side
-            # contradictions: a clear observation with nothing on its wall nearby
-            near = (np.abs(da) <= o.contradiction_m) & same_side
-            strong = ((depth[rows] >= o.strong_depth_m) | is_end[:, 0]) & (
-                np.abs(along[rows]) <= 4.0)
-            contradictions += int(np.sum(strong & ~near.any(axis=1)))
+            pairs: list[tuple[float, int, int, float]] = []
+            for oi, (_i, along, side, kind, ext, depth) in enumerate(rows):
+                is_end = kind == _END
+                strong = (depth >= strong_m or is_end) and abs(along) <= 4.0
+                near = False
+                compat = _COMPAT[kind]
+                for ej, (_j, e_along, e_side, e_kind, e_ext, _d) in enumerate(e_rows):
+                    if e_side != side:
+                        continue
+                    da = e_along - along
+                    dist = abs(da)
+                    if dist <= near_m:
+                        near = True
+                    if dist >= zero:
+                        continue
+                    degree = 1.0 if dist <= full else (zero - dist) * slope
+                    typ = compat[e_kind]
+                    if typ < degree:
+                        degree = typ
+                    if not is_end:
+                        extent = 1.0 - min(abs(ext - e_ext) / max(e_ext, 0.3), 1.0)
+                        if extent < floor:
+                            extent = floor
+                        if extent < degree:
+                            degree = extent
+                    if degree >= min_degree:
+                        pairs.append((degree, oi, ej, da))
+                if strong and not near:
+                    contradictions += 1
             # greedy one-to-one assignment, best degree first
-            flat = np.argsort(degree, axis=None)[::-1]
+            pairs.sort(reverse=True)
             used_o: set[int] = set()
             used_e: set[int] = set()
-            n_e = degree.shape[1]
-            for idx in flat[: 4 * len(rows)].tolist():
-                i, j = divmod(idx, n_e)
-                d = float(degree[i, j])
-                if d < o.min_degree:
-                    break
-                if i in used_o or j in used_e:
+            for degree, oi, ej, da in pairs[: 4 * len(rows)]:
+                if oi in used_o or ej in used_e:
                     continue
-                used_o.add(i)
-                used_e.add(j)
-                oi, ej = int(rows[i]), int(e_rows[j])
-                matches.append(Match(f.landmarks[oi], expected.landmarks[ej], d))
-                deltas.append(float(da[i, j]))
-                weights.append(d * ALONG_WEIGHT[e_kind[ej]])
+                used_o.add(oi)
+                used_e.add(ej)
+                e_row = e_rows[ej]
+                matches.append(Match(f.landmarks[rows[oi][0]], expected.landmarks[e_row[0]],
+                                     degree))
+                deltas.append(da)
+                weights.append(degree * _WEIGHT[e_row[3]])
         d_along = along_conf = 0.0
         if deltas:
-            d_along = _weighted_median(np.array(deltas), np.array(weights))
+            d_along = _weighted_median(deltas, weights)
             along_conf = min(1.0, sum(weights) / 2.0)
-        d_yaw = float(np.median(yaws)) if yaws else 0.0
-        d_across = float(np.median(acrosses)) if acrosses else 0.0
+        d_yaw = _median(yaws) if yaws else 0.0
+        d_across = _median(acrosses) if acrosses else 0.0
         across_conf = width_deg if acrosses else 0.0
         heading_conf = width_deg if yaws else 0.0
         confidence = width_deg * (0.5 + 0.5 * along_conf) if (yaws or deltas) else 0.0
