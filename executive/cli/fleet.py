@@ -1,7 +1,8 @@
-"""``ariadne server``: the mission server (jobs, HTTP API, web pages, dispatch over a bus).
+"""``ariadne server`` and ``ariadne robot``: the mission server and the robot process.
 
-The lead mounts :func:`server` as ``ariadne server``. ``ariadne robot`` (the executive on a
-robot speaking VDA 5050) is not built yet: :func:`robot` raises NotBuiltError.
+The lead mounts :func:`server` as ``ariadne server`` and :func:`robot` as ``ariadne robot``
+(the executive on a simulated or real robot speaking VDA 5050, see
+:mod:`executive.fleet.robot`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-from executive.errors import ConfigError, NotBuiltError, UserError
+from executive.errors import ConfigError, UserError
 
 
 def _schedules(folder: Path | None) -> list:
@@ -75,10 +76,62 @@ def server(
 
 
 def robot(
-    sim: Annotated[bool, typer.Option("--sim", help="Run on a simulated robot.")] = False,
+    sim: Annotated[bool, typer.Option("--sim", help="Run on a simulated robot in the "
+                                      "simulated building.")] = False,
+    scanner: Annotated[str | None, typer.Option(
+        "--scanner", help="Real hardware: the SICK LMS serial port, e.g. /dev/ttyUSB0.")] = None,
+    drive: Annotated[str | None, typer.Option(
+        "--drive", help="Real hardware: the drive plugin (register_drives).")] = None,
     serial: Annotated[str, typer.Option("--serial", help="VDA 5050 serial number.")] = "r1",
-    broker: Annotated[str, typer.Option("--broker", help="mqtt://host:port")] = "",
+    broker: Annotated[str | None, typer.Option("--broker", help="mqtt://host:port")] = None,
+    building: Annotated[Path, typer.Option("--building", help="Building folder.")] = Path(
+        "buildings/robobench"),
+    start: Annotated[str, typer.Option(
+        "--start", help="Simulation: the place the robot starts at (or 'charger').")
+                     ] = "charger",
+    speed: Annotated[float, typer.Option(
+        "--speed", help="Simulation: simulated seconds per wall second.")] = 1.0,
+    battery: Annotated[float, typer.Option(
+        "--battery", help="Simulation: battery charge at the start, 0..1.")] = 1.0,
+    people: Annotated[int, typer.Option(
+        "--people", help="Simulation: people walking on each floor.")] = 0,
+    seed: Annotated[int, typer.Option("--seed", help="Simulation: random seed.")] = 0,
+    manufacturer: Annotated[str, typer.Option(
+        "--manufacturer", help="VDA 5050 manufacturer (topic part).")] = "ariadne",
+    state_rate_hz: Annotated[float, typer.Option(
+        "--state-rate-hz", help="state / visualization messages per wall second.")] = 2.0,
 ) -> None:
-    """Run the executive on a robot speaking VDA 5050 over MQTT (not built yet)."""
-    raise NotBuiltError("ariadne robot is not built yet: the executive is not wired to "
-                        "VDA 5050 orders")
+    """Run the executive on a robot speaking VDA 5050 over MQTT (--sim or --scanner PORT)."""
+    import signal
+    import threading
+
+    from executive.fleet.bus import MqttBus
+    from executive.fleet.robot import RobotProcess
+    from executive.spatialdb import load_building
+
+    if broker is None:
+        raise UserError("ariadne robot needs --broker mqtt://host:port")
+    if sim == (scanner is not None):
+        raise UserError("ariadne robot needs exactly one of --sim and --scanner PORT")
+    if not speed > 0:
+        raise UserError(f"--speed {speed} must be positive")
+    if not 0.0 <= battery <= 1.0:
+        raise UserError(f"--battery {battery} is not a fraction in 0..1")
+    bus = MqttBus(broker, client_id=f"ariadne-robot-{manufacturer}-{serial}")
+    process = RobotProcess(serial=serial, bus=bus, building=load_building(building), sim=sim,
+                           scanner=scanner, drive=drive, start=start, speed=speed,
+                           battery=battery, people_per_floor=people, seed=seed,
+                           manufacturer=manufacturer, state_rate_hz=state_rate_hz)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    typer.echo(f"ariadne robot {serial}: mqtt {broker} ({'sim' if sim else scanner}, "
+               f"speed {speed:g})", err=True)
+    try:
+        process.run_forever(stop)
+    except ConnectionError as error:
+        raise UserError(str(error)) from None
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if bus.connected:
+            process.disconnect()
