@@ -23,6 +23,7 @@ from executive.cli import (
     plugins_cmd,
     scan_features,
     scans,
+    simulate,
     survey,
 )
 from executive.errors import AriadneError, ConfigError, ConfigErrors
@@ -46,6 +47,7 @@ app.command("plugins")(plugins_cmd.plugins)
 app.command("bench")(bench.bench)
 app.command("server")(fleet.server)
 app.command("robot")(fleet.robot)
+app.command("simulate")(simulate.simulate)
 
 
 def _version(value: bool) -> None:

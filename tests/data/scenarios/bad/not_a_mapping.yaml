@@ -1,0 +1,2 @@
+# 2:1: scenario must be a mapping
+- building: x

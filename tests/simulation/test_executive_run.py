@@ -1,0 +1,124 @@
+"""Runs with the real executive: one Executive per robot per 1/16 s cycle, all five layers.
+
+Kept short (minutes of simulated time): the full scenarios take longer than a test should.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from executive.cli.simulate import simulate
+from executive.errors import AriadneError
+from executive.simulation.run import Simulation, run_simulation
+from executive.simulation.scenario import load_scenario
+from tests.conftest import DATA
+
+SHORT = DATA / "scenarios" / "short.yaml"
+
+
+def test_a_robot_delivers_along_a_corridor_with_its_executive(executive_catalog) -> None:  # type: ignore[no-untyped-def]
+    sim = Simulation(load_scenario(SHORT), catalog=executive_catalog)
+    report = sim.run()
+    assert report["jobs"] == {"submitted": 1, "delivered": 1, "late": 0, "failed": 0,
+                              "pending": 0}
+    assert report["cycles"] > 16 * 20  # it ran its executive every 1/16 s while busy
+    assert report["distance_m"] > 2.0
+    agent = sim.agents[0]
+    assert agent.executive.cycles == report["cycles"]
+    robot = sim.world.robots["ariadne-1"]
+    # The robot's own idea of its pose is dead reckoning, not the truth.
+    assert agent.context.state.pose != robot.pose
+    assert abs(agent.context.state.pose.x_m - robot.pose.x_m) < 0.2
+
+
+def test_same_seed_same_events_with_the_executive(tmp_path, executive_catalog) -> None:  # type: ignore[no-untyped-def]
+    scenario = load_scenario(SHORT)
+    for name in ("a", "b"):
+        run_simulation(scenario, out_dir=tmp_path / name, catalog=executive_catalog,
+                       plots=False)
+    a = (tmp_path / "a" / "events.jsonl").read_bytes()
+    assert a == (tmp_path / "b" / "events.jsonl").read_bytes()
+    layers = {json.loads(line).get("layer") for line in a.splitlines()}
+    assert {"simulation", "IV", "executive"} <= layers
+    building = Simulation(scenario, catalog=executive_catalog).building
+    text = a.decode("utf-8")
+    for corridor in building.corridors:
+        for entry in corridor.codes:
+            assert f'"{entry.code.reveal()}"' not in text  # never a door or elevator code
+
+
+def _app() -> typer.Typer:
+    app = typer.Typer()
+    app.command()(simulate)
+    app.command("other")(lambda: None)  # keep typer from flattening the single command
+    return app
+
+
+def test_simulate_command_writes_the_run_folder(tmp_path, monkeypatch, executive_catalog) -> None:  # type: ignore[no-untyped-def]
+    import executive.pluginmanager as pm
+
+    monkeypatch.setattr(pm, "_catalog", executive_catalog)
+    out = tmp_path / "run"
+    result = CliRunner().invoke(_app(), ["simulate", str(SHORT), "--seed", "3", "--out",
+                                         str(out), "--no-progress"])
+    assert result.exit_code == 0, result.output
+    assert f"report: {out / 'report.json'}" in result.output
+    assert "jobs delivered" in result.output
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert report["seed"] == 3 and report["jobs"]["submitted"] == 1
+    assert (out / "events.jsonl").stat().st_size > 0
+    assert sorted(p.name for p in (out / "plots").glob("*.png"))
+
+
+def test_simulate_command_refuses_a_bad_scenario(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    bad = DATA / "scenarios" / "bad" / "unknown_key.yaml"
+    result = CliRunner().invoke(_app(), ["simulate", str(bad), "--out", str(tmp_path)])
+    assert isinstance(result.exception, AriadneError)
+    assert str(result.exception).startswith(f"{bad}:4:1: unknown scenario key 'robts'")
+    assert not (tmp_path / "report.json").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason=(
+    "the executive's navigator is given only |distance to go|, not the direction of the "
+    "target, so the robot drives on in whatever direction it faces and misses the branch "
+    "(see the issue-7 report)"))
+def test_a_robot_turns_into_another_corridor(executive_catalog) -> None:  # type: ignore[no-untyped-def]
+    sim = Simulation(load_scenario(DATA / "scenarios" / "junction.yaml"),
+                     catalog=executive_catalog)
+    report = sim.run()
+    assert report["jobs"]["delivered"] == 1
+
+
+_CHILD = """
+import sys
+from executive.pluginmanager import make_catalog
+from executive.simulation.run import run_simulation
+from executive.simulation.scenario import load_scenario
+from tests.simulation.conftest import EXECUTIVE_PLUGINS, SIM_PLUGINS
+catalog = make_catalog([(m, m) for m in SIM_PLUGINS + EXECUTIVE_PLUGINS], load_entry_points=False)
+run_simulation(load_scenario(sys.argv[1]), out_dir=sys.argv[2], catalog=catalog, plots=False)
+"""
+
+
+@pytest.mark.slow
+def test_same_seed_same_events_across_processes(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Separate processes with different hash seeds write the same event log."""
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    outs = []
+    for hash_seed in ("1", "2"):
+        out = tmp_path / f"run{hash_seed}"
+        env = dict(os.environ, PYTHONHASHSEED=hash_seed)
+        subprocess.run([sys.executable, "-c", _CHILD, str(SHORT), str(out)], cwd=ROOT,
+                       env=env, check=True, capture_output=True, timeout=300)
+        outs.append((out / "events.jsonl").read_bytes())
+    assert outs[0] == outs[1] and len(outs[0]) > 1000
