@@ -206,7 +206,6 @@ class World:
         self.door_passages = 0
         #: ``(t_s, robot, floor, x_m, y_m, place)`` of every collision with a wall.
         self.collision_log: list[tuple[float, str, int, float, float, Any]] = []
-        self._door_side: dict[tuple[str, int], float] = {}
         self._open_cache: dict[tuple[str, int], frozenset[int]] = {}
 
     # ----------------------------------------------------------------- construction
