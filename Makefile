@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: demo test lint bench clean
+.PHONY: demo exports test bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,7 +15,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The main job: the default simulation (a working day of three robots in robobench).
 demo: $(STAMP)
+	$(BIN)/ariadne simulate --out runs/demo
+
+# The shipped building's checks and exports (what `make demo` did before the simulator).
+exports: $(STAMP)
 	$(BIN)/ariadne building check buildings/robobench
 	$(BIN)/ariadne building show buildings/robobench
 	@for fmt in gnuplot svg png vrml; do \
@@ -32,4 +37,4 @@ bench: $(STAMP)
 	@for name in $$($(BIN)/ariadne bench | cut -f1); do $(BIN)/ariadne bench $$name || exit $$?; done
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(OUT) runs .pytest_cache .ruff_cache .hypothesis
