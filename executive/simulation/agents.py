@@ -112,6 +112,9 @@ class ExecutiveAgent:
                                    extractor=extractor, matcher=matcher,
                                    namespace=self.namespace, catalog=catalog)
         self._localized = getattr(self.executive, "localizer", None) is not None
+        #: Distance between the estimated and the true position after each localized cycle
+        #: (metres; cycles while layer III is lost or on another floor are left out).
+        self.pose_errors_m: list[float] = []
         self.task: Task | None = None
         self.tree: py_trees.behaviour.Behaviour | None = None
         self._events: list[AgentEvent] = []
@@ -197,6 +200,7 @@ class ExecutiveAgent:
             self._staff(now_s)
             scans = self.world.scans(self.name, now_s)
             command = self.executive.step(scans, now_s)
+            self._record_pose_error()
             self.robot.drive.send(command)
             assert self.tree is not None
             status = self.tree.status
@@ -265,6 +269,16 @@ class ExecutiveAgent:
         found = self.world.locator.locate(pose, prefer=target)
         if found is not None:
             state.corridor, state.along_m, state.lateral_m = found
+
+    def _record_pose_error(self) -> None:
+        """Keep how far the executive's estimated position is from the truth."""
+        if not self._localized:
+            return
+        state, truth = self.context.state, self.robot.pose
+        if state.lost or state.pose is None or state.floor != truth.floor:
+            return
+        error = math.hypot(state.pose.x_m - truth.x_m, state.pose.y_m - truth.y_m)
+        self.pose_errors_m.append(error)
 
     def _staff(self, now_s: float) -> None:
         """The people who load and unload the robot at the pickup and delivery places."""

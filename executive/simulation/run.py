@@ -779,6 +779,7 @@ class Simulation:
                 for r in world.robots.values()
             },
             "cycles": int(sum(getattr(a, "cycles", 0) for a in self.agents)),
+            **pose_error_figures(self.agents),
             "sim_seconds": round(sim_s, 3),
             "wall_seconds": round(self.wall_seconds, 3),
             "realtime_factor": round(sim_s / self.wall_seconds, 1) if self.wall_seconds else None,
@@ -788,6 +789,20 @@ class Simulation:
             report["patrol"] = patrol_audit(self.scenario, server, incidents,
                                             checkpoints=list(dict.fromkeys(visits)))
         return report
+
+
+def pose_error_figures(agents: Any) -> dict[str, float | None]:
+    """``pose_err_p95_m`` / ``pose_err_max_m`` over every localized cycle of every robot.
+
+    ``None`` when no robot ran with a layer III localizer (the dead-reckoning matcher).
+    """
+    errors = [e for a in agents for e in getattr(a, "pose_errors_m", ())]
+    if not errors:
+        return {"pose_err_p95_m": None, "pose_err_max_m": None}
+    return {
+        "pose_err_p95_m": round(float(np.percentile(errors, 95)), 4),
+        "pose_err_max_m": round(float(max(errors)), 4),
+    }
 
 
 def _near(where: dict[str, Any]) -> tuple[int, float, float] | None:

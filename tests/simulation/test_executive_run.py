@@ -33,6 +33,10 @@ def test_a_robot_delivers_along_a_corridor_with_its_executive(executive_catalog)
     # The robot's own idea of its pose is dead reckoning, not the truth.
     assert agent.context.state.pose != robot.pose
     assert abs(agent.context.state.pose.x_m - robot.pose.x_m) < 0.2
+    # layer III's estimate is compared with the truth every cycle and reported
+    assert agent.pose_errors_m and len(agent.pose_errors_m) <= report["cycles"]
+    assert report["pose_err_max_m"] == round(max(agent.pose_errors_m), 4)
+    assert 0.0 <= report["pose_err_p95_m"] <= report["pose_err_max_m"] < 0.3
 
 
 def test_same_seed_same_events_with_the_executive(tmp_path, executive_catalog) -> None:  # type: ignore[no-untyped-def]
@@ -83,10 +87,6 @@ def test_simulate_command_refuses_a_bad_scenario(tmp_path) -> None:  # type: ign
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason=(
-    "the executive's navigator is given only |distance to go|, not the direction of the "
-    "target, so the robot drives on in whatever direction it faces and misses the branch "
-    "(see the issue-7 report)"))
 def test_a_robot_turns_into_another_corridor(executive_catalog) -> None:  # type: ignore[no-untyped-def]
     sim = Simulation(load_scenario(DATA / "scenarios" / "junction.yaml"),
                      catalog=executive_catalog)
