@@ -31,11 +31,41 @@ from py_trees.common import Access, Status
 
 from executive.context import RobotContext
 from executive.datalayer import DataLayer
-from executive.datatypes import Features, MotionCommand, Pose, PoseCorrection, Scan, ZoneState
+from executive.datatypes import (
+    Features,
+    MotionCommand,
+    Pose,
+    PoseCorrection,
+    Scan,
+    ZoneState,
+    wrap_angle,
+)
 from executive.navigator import FuzzyNavigator
 from executive.pluginmanager import PluginCatalog, load_catalog
 
 log = structlog.get_logger()
+
+#: Within this distance of the branch (plus half the branch corridor's width) the robot
+#: turns into the next corridor of its route.
+JUNCTION_M = 0.6
+#: At a junction the robot heads for the next corridor's centre line this far ahead.
+LOOKAHEAD_M = 1.0
+#: Within this distance of a branch the robot heads straight for the branch's mouth.
+APPROACH_M = 3.0
+#: The robot keeps this far off the wall where a branch opens in it (half its length+).
+BRANCH_CLEARANCE_M = 0.7
+
+
+def _branch_lateral(corridor: Any, along_m: float) -> float | None:
+    """Lateral offset to pass a branch of ``corridor`` at ``along_m`` (``None``: no branch).
+
+    The branch point's lateral offset, kept :data:`BRANCH_CLEARANCE_M` off the walls.
+    """
+    room_m = max(corridor.width_m / 2.0 - BRANCH_CLEARANCE_M, 0.0)
+    for point in corridor.branch_points:
+        if abs(point[0] - along_m) <= 0.5:
+            return max(-room_m, min(room_m, point[1]))
+    return None
 
 #: Blackboard keys written every cycle (relative to the executive's namespace), with what
 #: they hold. ``$blackboard.KEY`` in a mission may name any of them.
@@ -157,6 +187,8 @@ class Executive:
             if correction.confidence > 0.0 and (correction.corridor in (None, state.corridor)):
                 state.along_m += correction.d_along_m
                 state.lateral_m += correction.d_across_m
+        if estimate is not None and not state.lost:
+            self._prefer_target()
         bb.set("pose_correction", correction, overwrite=True)
         bb.set("localization", estimate, overwrite=True)
         bb.set("pose", state.pose, overwrite=True)
@@ -180,12 +212,14 @@ class Executive:
         elif (drive.state == "stopped" and ctx.target.active
               and not (ctx.state.line_seen and drive.fire("resume_line"))):
             drive.fire("resume")
+        # the guide line ends (off the dock, inside the cabin): navigate autonomously again
+        if drive.state == "line_tracking" and not state.line_seen:
+            drive.fire("navigate")
         target = ctx.target
-        to_go = (abs(target.along_m - state.along_m)
-                 if target.corridor is not None and target.corridor == state.corridor
-                 else math.inf)
+        to_go, heading_error = (self.guidance() if target.active else (math.inf, None))
         moving = target.active and drive.state in ("autonomous", "line_tracking")
         command = self.navigator.command(features, verdict, distance_to_go_m=to_go,
+                                         heading_error_rad=heading_error,
                                          advice=target.advice, now_s=now_s, active=moving)
         if drive.state == "line_tracking" and moving:
             command = MotionCommand(min(command.v_mps, 0.3), command.omega_radps, now_s,
@@ -195,6 +229,72 @@ class Executive:
         self.command = command
         self.cycles += 1
         return command
+
+    # ----------------------------------------------------------------- guidance
+
+    def guidance(self) -> tuple[float, float | None]:
+        """``(signed distance to go, heading error)`` towards the navigation target.
+
+        The distance is positive when the target lies ahead of the robot, negative when it
+        lies behind; the heading error is the direction to drive in (along the target's
+        corridor towards the target) relative to the robot's heading, left > 0. On another
+        corridor than the target's, the robot first drives along its own corridor to the
+        branch that leads there, and within :data:`JUNCTION_M` of it (plus half the other
+        corridor's width) it turns into the target corridor. Without a building the
+        direction is unknown: ``(|distance|, None)`` on the target's corridor, else
+        ``(inf, None)``.
+        """
+        target, state, building = self.context.target, self.context.state, self.context.building
+        if target.corridor is None or state.corridor is None:
+            return math.inf, None
+        same = target.corridor == state.corridor
+        if building is None or not building.has_corridor(target.corridor) or (
+                not building.has_corridor(state.corridor)):
+            return (abs(target.along_m - state.along_m) if same else math.inf), None
+        goal = building.corridor(target.corridor)
+        if same:
+            delta_m = target.along_m - state.along_m
+            lateral_m = _branch_lateral(goal, target.along_m)
+            if lateral_m is None or abs(delta_m) > APPROACH_M:
+                return self._along(goal, delta_m)
+            # the last metres to a branch: head straight for the branch's mouth
+            c, s = math.cos(goal.orientation_rad), math.sin(goal.orientation_rad)
+            across_m = lateral_m - state.lateral_m
+            vx, vy = delta_m * c - across_m * s, delta_m * s + across_m * c
+            error = wrap_angle(math.atan2(vy, vx) - state.pose.yaw_rad)
+            distance = abs(delta_m)
+            return (distance if abs(error) <= math.pi / 2.0 else -distance), error
+        here = building.corridor(state.corridor)
+        branch_m: float | None = None
+        for link in here.branches:
+            if link.corridor == target.corridor and link.branch < len(here.branch_points):
+                at_m = here.branch_points[link.branch][0]
+                if branch_m is None or abs(at_m - state.along_m) < abs(branch_m - state.along_m):
+                    branch_m = at_m
+        if branch_m is None:  # not a neighbour: head straight for the target's corridor
+            return math.inf, None
+        if abs(branch_m - state.along_m) > JUNCTION_M + goal.width_m / 2.0:
+            d, error = self._along(here, branch_m - state.along_m)
+            return math.copysign(math.inf, d), error
+        # at the junction: head for the target corridor's centre line, at most
+        # LOOKAHEAD_M further along it towards the target
+        pose = state.pose
+        c, s = math.cos(goal.orientation_rad), math.sin(goal.orientation_rad)
+        dx, dy = pose.x_m - goal.origin_m[0], pose.y_m - goal.origin_m[1]
+        along_m, lateral_m = dx * c + dy * s, -dx * s + dy * c
+        delta_m = target.along_m - along_m
+        ahead_m = max(-LOOKAHEAD_M, min(LOOKAHEAD_M, delta_m))
+        vx, vy = ahead_m * c + lateral_m * s, ahead_m * s - lateral_m * c
+        error = wrap_angle(math.atan2(vy, vx) - pose.yaw_rad)
+        distance = math.hypot(ahead_m, lateral_m) + abs(delta_m) - abs(ahead_m)
+        return (distance if abs(error) <= math.pi / 2.0 else -distance), error
+
+    def _along(self, corridor: Any, delta_m: float) -> tuple[float, float]:
+        """Signed distance and heading error for ``delta_m`` along ``corridor``'s axis."""
+        yaw = corridor.orientation_rad + (0.0 if delta_m >= 0.0 else math.pi)
+        error = wrap_angle(yaw - self.context.state.pose.yaw_rad)
+        distance = abs(delta_m)
+        return (distance if abs(error) <= math.pi / 2.0 else -distance), error
 
     # ----------------------------------------------------------------- layer III
 
@@ -211,6 +311,18 @@ class Executive:
         else:
             state.corridor = None
         self._localizer_started = False
+
+    def _prefer_target(self) -> None:
+        """Where the robot stands in its target's corridor too (a junction, a corridor's
+        mouth), locate it in that corridor: the target can then be reached there."""
+        target, state = self.context.target, self.context.state
+        if not target.active or target.corridor is None or target.corridor == state.corridor:
+            return
+        assert self.localizer is not None
+        pose = Pose(state.pose.x_m, state.pose.y_m, state.pose.yaw_rad, state.floor)
+        found = self.localizer.vs.locate(pose, prefer=target.corridor)
+        if found is not None and found[0] == target.corridor:
+            state.corridor, state.along_m, state.lateral_m = found
 
     def _localize(self, features: Features, odometry: Pose, now_s: float) -> Any:
         """Step the localizer; write its estimate into the robot state."""

@@ -47,6 +47,17 @@ from executive.datatypes import (
 
 MAX_SPEED_MPS = 0.8
 KEEP_RIGHT_M = 0.5
+#: Beyond this heading error (the target's direction relative to the robot's heading) the
+#: robot turns on the spot before it drives.
+TURN_ON_SPOT_RAD = 0.6
+#: Turn rate on the spot (halved in the warning zone; zero in the protection zone).
+TURN_OMEGA_RADPS = 0.5
+#: A target this close behind is reached by backing up slowly instead of turning round.
+REVERSE_M = 1.2
+REVERSE_SPEED_MPS = 0.15
+#: Where the features' navigation orientation and the target's direction disagree by more
+#: than this, the features see another corridor (a junction): steer by the target direction.
+FEATURE_AGREE_RAD = 0.35
 
 INF = math.inf
 Term = tuple[float, float, float, float]
@@ -188,24 +199,52 @@ class FuzzyNavigator:
         verdict: ZoneVerdict | None,
         *,
         distance_to_go_m: float = math.inf,
+        heading_error_rad: float | None = None,
         advice: Sequence[FuzzyStateVariable] = (),
         now_s: float = 0.0,
         active: bool = True,
     ) -> MotionCommand:
-        """The motion command for this cycle (zero when inactive or in protection)."""
+        """The motion command for this cycle (zero when inactive or in protection).
+
+        ``distance_to_go_m`` is signed: positive when the target lies ahead, negative when it
+        lies behind the robot. ``heading_error_rad`` is the direction the robot should drive
+        in, relative to its heading (left > 0; ``None``: unknown, i.e. straight ahead when
+        the target is ahead, behind when it is behind). Beyond :data:`TURN_ON_SPOT_RAD` the
+        robot turns on the spot (slowly; not in the protection zone), except that a target
+        less than :data:`REVERSE_M` straight behind is reached by backing up slowly.
+        """
         dt_s = 0.0 if self._last_s is None else max(now_s - self._last_s, 0.0)
         self._last_s = now_s
         if not active or (verdict is not None and verdict.state == ZoneState.PROTECTION):
             self.pid.reset()
             return MotionCommand(0.0, 0.0, now_s, "stopped")
+        warning = verdict is not None and verdict.state == ZoneState.WARNING
+        behind = distance_to_go_m < 0.0
+        given = heading_error_rad is not None
+        if heading_error_rad is None:
+            heading_error_rad = math.pi if behind else 0.0
+        if abs(heading_error_rad) > TURN_ON_SPOT_RAD:
+            self.pid.reset()
+            if behind and -distance_to_go_m <= REVERSE_M and (
+                    abs(heading_error_rad) > math.pi - TURN_ON_SPOT_RAD):
+                v = -min(REVERSE_SPEED_MPS, -distance_to_go_m)
+                return MotionCommand(v, 0.0, now_s, "reversing")
+            omega = min(TURN_OMEGA_RADPS, self.max_omega_radps) * (0.5 if warning else 1.0)
+            omega = math.copysign(min(omega, max(abs(heading_error_rad), 0.2)),
+                                  heading_error_rad)
+            return MotionCommand(0.0, omega, now_s, "turning")
+        distance_to_go_m = abs(distance_to_go_m)
         if features is None or not features.corridor:
             # no corridor in view: creep straight, the zones keep us safe
             v = min(0.2, self.max_speed_mps)
-            if verdict is not None and verdict.state == ZoneState.WARNING:
-                v = min(v, verdict.speed_limit_mps)
-            return MotionCommand(v if distance_to_go_m > 0.3 else 0.0, 0.0, now_s)
+            if warning:
+                v = min(v, verdict.speed_limit_mps)  # type: ignore[union-attr]
+            omega = max(-TURN_OMEGA_RADPS, min(TURN_OMEGA_RADPS, heading_error_rad))
+            return MotionCommand(v if distance_to_go_m > 0.3 else 0.0, omega, now_s)
         heading = features.navigation_orientation_rad
-        heading = 0.0 if not math.isfinite(heading) else heading
+        heading = heading_error_rad if not math.isfinite(heading) else heading
+        if given and abs(heading - heading_error_rad) > FEATURE_AGREE_RAD:
+            heading = heading_error_rad  # the walls in view are another corridor's
         obstacle_m, side = math.inf, 0.0
         for obstacle in features.obstacles:
             d = math.hypot(obstacle.x_m, obstacle.y_m)

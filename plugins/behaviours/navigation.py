@@ -21,8 +21,10 @@ from executive.errors import PlanningError
 from executive.hookspecs import hookimpl
 from executive.interfaces import BehaviourType
 from executive.missions.behaviour import ContextBehaviour, ContextBehaviourType
+from executive.spatialdb.model import CorridorType
 
 APPROACH_M = 1.5  # stop this far before an automatic door and request it
+LINE_TOLERANCE_M = 0.1  # the guide line in front of an elevator is this narrow (about)
 
 
 def find_door(ctx: RobotContext, number: int) -> tuple[int, float, Secret | None] | None:
@@ -100,6 +102,14 @@ class ElevatorRide:
         self.cabin_m = cabin.length_m / 2.0 if cabin is not None else 0.0
         self.call_code = cabin.code("call", from_stop) if cabin is not None else None
         self.floor_code = cabin.code("floor", to_stop) if cabin is not None else None
+        # where the guide line to the car starts: the car's branch in the corridor outside
+        self.line_at: tuple[int, float] | None = None
+        link = cabin.link(from_stop) if cabin is not None else None
+        if link is not None and ctx.building is not None and ctx.building.has_corridor(
+                link.corridor):
+            outside = ctx.building.corridor(link.corridor)
+            if link.other_branch < len(outside.branch_points):
+                self.line_at = (outside.number, outside.branch_points[link.other_branch][0])
 
     def _phase(self) -> None:
         self._deadline_s = self.ctx.now_s() + self.timeout_s
@@ -110,9 +120,16 @@ class ElevatorRide:
         self.machine.fire("call")
         self._call()
 
+    def _approach(self) -> None:
+        """Drive onto the guide line in front of the car (hold when there is none)."""
+        if self.line_at is None:
+            self.ctx.hold()
+        else:
+            self.ctx.drive_to(*self.line_at, tolerance_m=LINE_TOLERANCE_M)
+
     def _call(self) -> None:
         self._tries += 1
-        self.ctx.hold()
+        self._approach()
         self.ctx.devices.call_elevator(self.elevator, self.from_stop, self.call_code)
         self.machine.fire("called")
         self._phase()
@@ -132,10 +149,16 @@ class ElevatorRide:
             self._call()
             return Status.RUNNING
         state = m.state
+        approaching = state in ("waiting", "doors_open")
+        if approaching and ctx.target.active and ctx.target.corridor != self.elevator and (
+                ctx.state.line_seen or ctx.target.reached(ctx.state)):
+            ctx.hold()  # on the guide line: wait there for the car
         if state == "waiting" and cabin.stop == self.from_stop and cabin.doors_open:
             m.fire("doors_opened")
             self._phase()
         elif state == "doors_open":
+            if not ctx.state.line_seen and not ctx.target.active:
+                self._approach()  # not on the line yet: find it
             ctx.machines.drive.fire("track_line")
             if m.fire("enter"):
                 ctx.drive_to(self.elevator, self.cabin_m, tolerance_m=0.5)
@@ -184,7 +207,14 @@ class RouteFollower:
         self.run: _LegRun | None = None
 
     def _advice(self, corridor: int) -> tuple[FuzzyStateVariable, ...]:
-        return tuple(a for a in self.route.advice if a.corridor in (None, corridor))
+        advice = tuple(a for a in self.route.advice if a.corridor in (None, corridor))
+        building = self.ctx.building
+        if (building is not None and building.has_corridor(corridor)
+                and building.corridor(corridor).type != CorridorType.OFFICE
+                and not any(a.advice == Advice.CENTRE for a in advice)):
+            # a junction or hall is crossed on its centre line, where the branches meet
+            advice += (FuzzyStateVariable(Advice.CENTRE, 1.0, corridor=corridor),)
+        return advice
 
     def _next_leg(self) -> Status:
         self.index += 1

@@ -156,6 +156,12 @@ def test_elevator_ride_with_fake_cabin(tmp_path, registry) -> None:
     assert devices.requests == [("elevator", elevator.number)]
     root.tick_once()  # no line seen yet: the guard keeps the robot out
     assert ctx.machines.elevator.state == "doors_open"
+    link = elevator.link(0)
+    assert link is not None
+    outside = building.corridor(link.corridor)
+    # it drives onto the guide line in front of the car, at the car's branch
+    assert ctx.target.active and ctx.target.corridor == outside.number
+    assert ctx.target.along_m == outside.branch_points[link.other_branch][0]
     ctx.state.line_seen = True
     root.tick_once()
     assert ctx.machines.elevator.state == "entering"
