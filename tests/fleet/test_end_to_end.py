@@ -277,11 +277,6 @@ def test_every_message_is_valid_vda5050_and_no_code_leaks(fleet, vda_schema):  #
         assert code not in text, "a code leaked into a response, a page or a log"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the simulated robot does not board the elevator car yet (it waits off the guide "
-    "line); remove this mark when the simulator's boarding works",
-)
 def test_a_job_across_floors_is_delivered_by_elevator(fleet):  # type: ignore[no-untyped-def]
     """Level 0 -> level 1 through door 3 and elevator 30 (kept last: while the simulated
     robot cannot board the car, the job keeps being handed back).
