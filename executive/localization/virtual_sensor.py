@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from executive.datatypes import Features, Landmark, LandmarkType, Pose, wrap_angle
+from executive.spatialdb.locate import CorridorLocator
 from executive.spatialdb.model import Building, Corridor, WallElement
 
 #: Integer codes of the landmark types in the tables (index into :data:`TYPE_ORDER`).
@@ -264,7 +265,7 @@ class VirtualSensor:
         self.rear = rear
         self._maps: dict[int, CorridorMap] = {}
         self._floor_segments: dict[int, np.ndarray] = {}
-        self._locate_table: np.ndarray | None = None
+        self._locator: CorridorLocator | None = None
         self._tables: dict[int, _ViewTable] = {}
 
     # ----------------------------------------------------------------- tables
@@ -299,33 +300,11 @@ class VirtualSensor:
         whose centre line is nearest relative to its width; office corridors win over
         junctions and elevators when equally near.
         """
-        table = self._locate_table
-        if table is None:
-            rows = []
-            for c in self.building.corridors:
-                levels = (self.building.stop_levels(c) if c.is_elevator
-                          else (self.building.level_of(c),))
-                for level in set(levels):
-                    rows.append((level, c.number, c.origin_m[0], c.origin_m[1],
-                                 math.cos(c.orientation_rad), math.sin(c.orientation_rad),
-                                 c.length_m, c.width_m, 0.0 if c.type == 0 else 0.5))
-            table = np.array(rows, dtype=np.float64).reshape(-1, 9)
-            self._locate_table = table
-        on = table[table[:, 0] == pose.floor]
-        if not len(on):
-            return None
-        dx, dy = pose.x_m - on[:, 2], pose.y_m - on[:, 3]
-        along = dx * on[:, 4] + dy * on[:, 5]
-        lateral = -dx * on[:, 5] + dy * on[:, 4]
-        inside = ((along >= -0.05) & (along <= on[:, 6] + 0.05)
-                  & (np.abs(lateral) <= on[:, 7] / 2.0 + 0.05))
-        if not inside.any():
-            return None
-        score = np.where(inside, np.abs(lateral) / on[:, 7] + on[:, 8], np.inf)
-        if prefer is not None:
-            score = np.where(inside & (on[:, 1] == prefer), -1.0, score)
-        k = int(np.argmin(score))
-        return int(on[k, 1]), float(along[k]), float(lateral[k])
+        if self._locator is None:
+            self._locator = CorridorLocator(
+                self.building, penalty=lambda c: 0.0 if c.type == 0 else 0.5
+            )
+        return self._locator.locate(pose, prefer=prefer)
 
     # ----------------------------------------------------------------- expectations
 

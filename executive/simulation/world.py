@@ -32,6 +32,7 @@ import structlog
 
 from executive.datatypes import Pose, Scan, Secret
 from executive.spatialdb import Building, SegmentKind, floor_geometry
+from executive.spatialdb.locate import CorridorLocator
 from executive.spatialdb.model import Place
 
 if TYPE_CHECKING:
@@ -78,45 +79,16 @@ def place_pose(building: Building, place: Place, *, facing: str = "along") -> Po
     return Pose(x, y, yaw, building.level_of(c))
 
 
-class Locator:
-    """Finds the corridor a point is in (the corridor frame of a pose), per level."""
+class Locator(CorridorLocator):
+    """Finds the corridor a point is in (the corridor frame of a pose), per level.
+
+    Where corridors overlap, ``prefer`` (the corridor the robot means to be in) wins if the
+    point lies in it, else the one whose centre line is nearest; elevator cabins win over
+    the foyer they open onto.
+    """
 
     def __init__(self, building: Building) -> None:
-        self.building = building
-        rows = []
-        for c in building.corridors:
-            levels = (building.stop_levels(c) if c.is_elevator else (building.level_of(c),))
-            for level in set(levels):
-                rows.append((level, c.number, c.origin_m[0], c.origin_m[1],
-                             math.cos(c.orientation_rad), math.sin(c.orientation_rad),
-                             c.length_m, c.width_m, 0 if c.is_elevator else 1))
-        table = np.array(rows, dtype=np.float64).reshape(-1, 9)
-        self._table = table
-
-    def locate(self, pose: Pose, *, prefer: int | None = None
-               ) -> tuple[int, float, float] | None:
-        """``(corridor, along_m, lateral_m)`` of the pose, ``None`` outside every corridor.
-
-        Where corridors overlap (a junction) ``prefer`` (the corridor the robot means to
-        be in) wins if the point lies in it, else the one whose centre line is nearest;
-        elevator cabins win over the foyer they open onto.
-        """
-        t = self._table
-        on = t[t[:, 0] == pose.floor]
-        if not len(on):
-            return None
-        dx, dy = pose.x_m - on[:, 2], pose.y_m - on[:, 3]
-        along = dx * on[:, 4] + dy * on[:, 5]
-        lateral = -dx * on[:, 5] + dy * on[:, 4]
-        inside = ((along >= -0.05) & (along <= on[:, 6] + 0.05)
-                  & (np.abs(lateral) <= on[:, 7] / 2.0 + 0.05))
-        if not inside.any():
-            return None
-        score = np.where(inside, np.abs(lateral) / on[:, 7] + on[:, 8], np.inf)
-        if prefer is not None:
-            score = np.where(inside & (on[:, 1] == prefer), -1.0, score)
-        k = int(np.argmin(score))
-        return int(on[k, 1]), float(along[k]), float(lateral[k])
+        super().__init__(building, penalty=lambda c: 0.0 if c.is_elevator else 1.0)
 
 
 # --------------------------------------------------------------------------- robots
