@@ -47,6 +47,8 @@ def test_publish_subscribe_with_wildcards(broker):
 
 ROBOT = textwrap.dedent("""
     import sys, time
+    from executive.logs import configure_logging
+    configure_logging(level="warning")  # logs on stderr: stdout carries only the "up" line
     from executive.fleet import vda5050
     from executive.fleet.bus import MqttBus
     h = vda5050.HeaderFactory(manufacturer="m", serial="victim")
