@@ -16,9 +16,10 @@ paper's ``x_left``/``x_right`` are our ``-v`` of the left/right wall).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -33,6 +34,7 @@ from executive.datatypes import (
     ZoneState,
     ZoneVerdict,
 )
+from executive.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -244,3 +246,20 @@ def landmark(
         type=kind, x_m=float(x), y_m=float(y), extent_m=float(extent_m), side=side,
         depth_m=float(depth_m),
     )
+
+
+OptionsT = TypeVar("OptionsT")
+
+
+def with_overrides(base: OptionsT, overrides: dict[str, Any], *, extractor: str) -> OptionsT:
+    """``base`` (a frozen options dataclass) with ``overrides`` applied.
+
+    An unknown option name is a ConfigError naming the extractor and the known options.
+    """
+    known = {f.name for f in dataclasses.fields(base)}  # type: ignore[arg-type]
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ConfigError(
+            f"unknown {extractor} option {unknown[0]!r}; known: {', '.join(sorted(known))}"
+        )
+    return dataclasses.replace(base, **overrides)  # type: ignore[type-var]

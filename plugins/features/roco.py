@@ -53,7 +53,6 @@ Degenerate input never raises: it returns ``Features(corridor=False, reason=...)
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
@@ -66,7 +65,13 @@ from executive.errors import ConfigError
 from executive.hookspecs import hookimpl
 from executive.interfaces import FeatureExtractor
 from plugins.features import roco_jit as jit
-from plugins.features.corridor import LandmarkRules, ObstacleRules, no_corridor, wrap_half
+from plugins.features.corridor import (
+    LandmarkRules,
+    ObstacleRules,
+    no_corridor,
+    with_overrides,
+    wrap_half,
+)
 from plugins.features.roco_jit import REASONS, scan_kernel
 from plugins.features.roco_landmarks import landmarks_of, obstacles_of
 
@@ -145,14 +150,7 @@ class RocoExtractor(FeatureExtractor):
     name: ClassVar[str] = "roco"
 
     def __init__(self, *, options: RocoOptions | None = None, **overrides: Any) -> None:
-        base = options or RocoOptions()
-        known = {f.name for f in dataclasses.fields(RocoOptions)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ConfigError(
-                f"unknown roco option {unknown[0]!r}; known: {', '.join(sorted(known))}"
-            )
-        self.options = dataclasses.replace(base, **overrides)
+        self.options = with_overrides(options or RocoOptions(), overrides, extractor="roco")
         if self.options.keep_side not in ("right", "left"):
             raise ConfigError(
                 f"roco keep_side must be 'right' or 'left', not {self.options.keep_side!r}"

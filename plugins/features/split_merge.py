@@ -18,7 +18,6 @@ the walls (the same clustering as ROCO). Angles as in :mod:`plugins.features.roc
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -26,7 +25,6 @@ from typing import Any, ClassVar
 import numpy as np
 
 from executive.datatypes import Features, LandmarkType, LineSegment, ProcessedScan
-from executive.errors import ConfigError
 from executive.hookspecs import hookimpl
 from executive.interfaces import FeatureExtractor
 from plugins.features.corridor import (
@@ -38,6 +36,7 @@ from plugins.features.corridor import (
     landmark,
     no_corridor,
     to_robot,
+    with_overrides,
     wrap_half,
 )
 
@@ -141,14 +140,9 @@ class SplitMergeExtractor(FeatureExtractor):
     name: ClassVar[str] = "split_merge"
 
     def __init__(self, *, options: SplitMergeOptions | None = None, **overrides: Any) -> None:
-        base = options or SplitMergeOptions()
-        known = {f.name for f in dataclasses.fields(SplitMergeOptions)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ConfigError(
-                f"unknown split_merge option {unknown[0]!r}; known: {', '.join(sorted(known))}"
-            )
-        self.options = dataclasses.replace(base, **overrides)
+        self.options = with_overrides(
+            options or SplitMergeOptions(), overrides, extractor="split_merge"
+        )
 
     def extract(self, scan: ProcessedScan, *, previous: Features | None = None) -> Features:
         """Features of ``scan``; ``previous`` seeds the wall direction on a stream."""
