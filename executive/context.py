@@ -274,13 +274,22 @@ class RobotState:
     lost: bool = False
     features: Features | None = None
     verdict: ZoneVerdict | None = None
+    #: The bumper: the body touches something (the base has stalled against it).
+    bumper: bool = False
+
+
+#: How close across the corridor (m) a target with a ``lateral_m`` must be reached.
+LATERAL_TOLERANCE_M = 0.35
 
 
 @dataclass
 class NavigationTarget:
     """What the navigator follows: a corridor, a place along it and the fuzzy advice.
 
-    ``active`` False means hold still (the navigator commands zero speed).
+    ``active`` False means hold still (the navigator commands zero speed). ``lateral_m``
+    (offset from the centre line, left > 0), when set, is where across the corridor the
+    target lies: the robot heads for it and has reached the target only there too (within
+    ``max(tolerance_m, LATERAL_TOLERANCE_M)``); unset, only the distance along counts.
     """
 
     corridor: int | None = None
@@ -288,6 +297,7 @@ class NavigationTarget:
     advice: tuple[FuzzyStateVariable, ...] = ()
     active: bool = False
     tolerance_m: float = 0.3
+    lateral_m: float | None = None
 
     def reached(self, state: RobotState) -> bool:
         """Whether the robot is at the target (same corridor, within the tolerance)."""
@@ -295,6 +305,8 @@ class NavigationTarget:
             self.corridor is not None
             and state.corridor == self.corridor
             and abs(state.along_m - self.along_m) <= self.tolerance_m
+            and (self.lateral_m is None or abs(state.lateral_m - self.lateral_m)
+                 <= max(self.tolerance_m, LATERAL_TOLERANCE_M))
         )
 
 
@@ -414,14 +426,17 @@ class RobotContext:
         self.display = message
 
     def drive_to(self, corridor: int, along_m: float,
-                 advice: tuple[FuzzyStateVariable, ...] = (), *, tolerance_m: float = 0.3) -> None:
-        """Set the navigation target and let the navigator drive there."""
-        self.target = NavigationTarget(corridor, along_m, advice, True, tolerance_m)
+                 advice: tuple[FuzzyStateVariable, ...] = (), *, tolerance_m: float = 0.3,
+                 lateral_m: float | None = None) -> None:
+        """Set the navigation target and let the navigator drive there (to ``lateral_m``
+        across the corridor too, when given)."""
+        self.target = NavigationTarget(corridor, along_m, advice, True, tolerance_m, lateral_m)
 
     def hold(self) -> None:
         """Stop following the target (the navigator commands zero speed)."""
-        self.target = NavigationTarget(self.target.corridor, self.target.along_m,
-                                       self.target.advice, False, self.target.tolerance_m)
+        t = self.target
+        self.target = NavigationTarget(t.corridor, t.along_m, t.advice, False, t.tolerance_m,
+                                       t.lateral_m)
 
 
 def catalog_route_planner(*, route_planner: str = "breadth-first",

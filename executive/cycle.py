@@ -25,6 +25,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import py_trees
 import structlog
 from py_trees.common import Access, Status
@@ -40,7 +41,7 @@ from executive.datatypes import (
     ZoneState,
     wrap_angle,
 )
-from executive.navigator import FuzzyNavigator
+from executive.navigator import FEATURE_AGREE_RAD, FuzzyNavigator
 from executive.pluginmanager import PluginCatalog, load_catalog
 
 log = structlog.get_logger()
@@ -54,6 +55,26 @@ LOOKAHEAD_M = 1.0
 APPROACH_M = 3.0
 #: The robot keeps this far off the wall where a branch opens in it (half its length+).
 BRANCH_CLEARANCE_M = 0.7
+#: Driving along a corridor, the robot's centre stays this far off the side walls (half
+#: its width and a margin): beyond it the guidance steers back in.
+SIDE_CLEARANCE_M = 0.5
+#: The steer-back aims at the allowed band this far ahead (m); the correction is capped.
+#: A small correction is added to the turn rate while the navigator follows the walls'
+#: direction; beyond FEATURE_AGREE_RAD it becomes part of the target direction itself.
+LATERAL_LOOKAHEAD_M = 1.0
+MAX_LATERAL_CORRECTION_RAD = 1.0
+#: Gain (rad/s per rad) of the lateral correction added to the navigator's turn rate.
+LATERAL_GAIN = 1.2
+#: Blocked this long (bumper pressed, or the protection field violated with a target to
+#: drive to), the robot backs off: for up to RECOVER_S at RECOVER_SPEED_MPS while the
+#: field behind it (RECOVER_REAR_M deep behind the body, its width) is clear.
+BLOCKED_S = 3.0
+RECOVER_S = 2.0
+RECOVER_SPEED_MPS = 0.15
+RECOVER_TURN_RADPS = 0.25
+BODY_HALF_LENGTH_M = 0.4
+BODY_HALF_WIDTH_M = 0.3
+RECOVER_REAR_M = 0.35
 
 
 def _branch_lateral(corridor: Any, along_m: float) -> float | None:
@@ -66,6 +87,38 @@ def _branch_lateral(corridor: Any, along_m: float) -> float | None:
         if abs(point[0] - along_m) <= 0.5:
             return max(-room_m, min(room_m, point[1]))
     return None
+
+def _rear_clear(processed: Any) -> bool:
+    """Nothing in view in the field :data:`RECOVER_REAR_M` deep behind the body (no scan:
+    unknown, so not clear)."""
+    if processed is None:
+        return False
+    x, y = processed.x_m, processed.y_m
+    with np.errstate(invalid="ignore"):
+        behind = ((x <= -BODY_HALF_LENGTH_M + 0.05) & (x >= -BODY_HALF_LENGTH_M - RECOVER_REAR_M)
+                  & (np.abs(y) <= BODY_HALF_WIDTH_M + 0.05))
+    return not bool(behind.any())
+
+
+def _sweep_clear(processed: Any) -> bool:
+    """Nothing in view within the circle the body sweeps turning on the spot (+5 cm)."""
+    if processed is None:
+        return False
+    reach = math.hypot(BODY_HALF_LENGTH_M, BODY_HALF_WIDTH_M) + 0.05
+    with np.errstate(invalid="ignore"):
+        return not bool((processed.x_m ** 2 + processed.y_m ** 2 <= reach * reach).any())
+
+
+def _nearest_side(processed: Any) -> float:
+    """+1 when the nearest point in view is on the robot's left, -1 on its right, 0: none."""
+    if processed is None or not len(processed.x_m):
+        return 0.0
+    d = np.hypot(processed.x_m, processed.y_m)
+    if not np.isfinite(d).any():
+        return 0.0
+    y = float(processed.y_m[int(np.nanargmin(d))])
+    return math.copysign(1.0, y) if y else 0.0
+
 
 #: Blackboard keys written every cycle (relative to the executive's namespace), with what
 #: they hold. ``$blackboard.KEY`` in a mission may name any of them.
@@ -148,6 +201,13 @@ class Executive:
         self._features: Features | None = None
         self.cycles = 0
         self.command = MotionCommand(0.0, 0.0)
+        self._lateral_rad = 0.0
+        self._blocked_since_s: float | None = None
+        self._recover_until_s = 0.0
+        self._recover_turn = 0.0
+        self._recover_speed = 0.0
+        #: How many times the robot backed off (bumps and blocked protection fields).
+        self.recoveries = 0
 
     @property
     def status(self) -> Status:
@@ -159,7 +219,8 @@ class Executive:
         ctx, bb, state = self.context, self.blackboard, self.context.state
         bb.set("now_s", now_s, overwrite=True)
         bb.set("scans", tuple(scans), overwrite=True)
-        # layer I
+        # layer I (the commanded speed switches the speed-dependent zones)
+        self.data_layer.speed_mps = self.command.v_mps
         if scans:
             processed = (self.data_layer.process(scans[0], now_s=now_s) if len(scans) == 1
                          else self.data_layer.process_merged(scans, now_s=now_s))
@@ -204,31 +265,99 @@ class Executive:
         self.tree.tick_once()
         bb.set("tree_status", str(self.tree.status.value), overwrite=True)
         bb.set("target", ctx.target, overwrite=True)
-        # drive mode follows the zones: stop in protection, resume when free
-        drive = ctx.machines.drive
+        # drive mode follows the zones: stop in protection, resume when free; back off when
+        # blocked
         protection = verdict is not None and verdict.state == ZoneState.PROTECTION
-        if protection:
-            drive.fire("stop")
-        elif (drive.state == "stopped" and ctx.target.active
-              and not (ctx.state.line_seen and drive.fire("resume_line"))):
-            drive.fire("resume")
-        # the guide line ends (off the dock, inside the cabin): navigate autonomously again
-        if drive.state == "line_tracking" and not state.line_seen:
-            drive.fire("navigate")
-        target = ctx.target
-        to_go, heading_error = (self.guidance() if target.active else (math.inf, None))
-        moving = target.active and drive.state in ("autonomous", "line_tracking")
-        command = self.navigator.command(features, verdict, distance_to_go_m=to_go,
-                                         heading_error_rad=heading_error,
-                                         advice=target.advice, now_s=now_s, active=moving)
-        if drive.state == "line_tracking" and moving:
-            command = MotionCommand(min(command.v_mps, 0.3), command.omega_radps, now_s,
-                                    "line_tracking")
+        backing = self._recovery(processed, protection, now_s)
+        if backing is not None:
+            command = backing
+        else:
+            command = self._navigate(features, verdict, protection, now_s)
         bb.set("modes", ctx.machines.states(), overwrite=True)
         bb.set("command", command, overwrite=True)
         self.command = command
         self.cycles += 1
         return command
+
+    def _navigate(self, features: Features | None, verdict: Any, protection: bool,
+                  now_s: float) -> MotionCommand:
+        """The drive mode follows the zones; the navigator drives towards the target."""
+        ctx, state = self.context, self.context.state
+        drive = ctx.machines.drive
+        if protection:
+            drive.fire("stop")
+        elif (drive.state == "stopped" and ctx.target.active
+              and not (state.line_seen and drive.fire("resume_line"))):
+            drive.fire("resume")
+        # the guide line ends (off the dock, inside the cabin): navigate autonomously again
+        if drive.state == "line_tracking" and not state.line_seen:
+            drive.fire("navigate")
+        target = ctx.target
+        self._lateral_rad = 0.0
+        to_go, heading_error = (self.guidance() if target.active else (math.inf, None))
+        if heading_error is not None and abs(self._lateral_rad) > FEATURE_AGREE_RAD:
+            # far off the band: head for it before driving on along the corridor
+            heading_error = wrap_angle(heading_error + self._lateral_rad)
+            self._lateral_rad = 0.0
+        moving = target.active and drive.state in ("autonomous", "line_tracking")
+        command = self.navigator.command(features, verdict, distance_to_go_m=to_go,
+                                         heading_error_rad=heading_error,
+                                         advice=target.advice, now_s=now_s, active=moving)
+        if self._lateral_rad and command.v_mps > 0.0 and command.mode == "autonomous":
+            # back into the corridor's band: the navigator follows the walls' direction
+            limit = self.navigator.max_omega_radps
+            omega = command.omega_radps + LATERAL_GAIN * self._lateral_rad
+            command = MotionCommand(command.v_mps, max(-limit, min(limit, omega)), now_s,
+                                    command.mode)
+        if drive.state == "line_tracking" and moving:
+            command = MotionCommand(min(command.v_mps, 0.3), command.omega_radps, now_s,
+                                    "line_tracking")
+        return command
+
+    # ----------------------------------------------------------------- recovery
+
+    def _recovery(self, processed: Any, protection: bool, now_s: float) -> MotionCommand | None:
+        """Back off after a bump or a protection field blocked for :data:`BLOCKED_S`.
+
+        The ``recovering`` drive mode backs up slowly, turning away from the nearest thing
+        in view, for :data:`RECOVER_S` or until the field behind the robot is no longer
+        clear; then the robot stops and navigates again. ``None``: navigate as usual.
+        """
+        ctx, state = self.context, self.context.state
+        drive = ctx.machines.drive
+        if drive.state == "recovering":
+            turning = self._recover_speed == 0.0
+            if now_s >= self._recover_until_s or (
+                    not _sweep_clear(processed) if turning else not _rear_clear(processed)):
+                drive.fire("recovered")
+                self._blocked_since_s = None
+                return None
+            return MotionCommand(self._recover_speed, self._recover_turn, now_s, "recovering")
+        blocked = ctx.target.active and (state.bumper or protection)
+        if not blocked or drive.state == "teleoperated":
+            self._blocked_since_s = None
+            return None
+        if self._blocked_since_s is None:
+            self._blocked_since_s = now_s
+        if not (state.bumper or now_s - self._blocked_since_s >= BLOCKED_S):
+            return None
+        side = _nearest_side(processed)
+        if _rear_clear(processed):
+            # back up, the nose turning away from the nearest thing in view
+            self._recover_speed, self._recover_turn = -RECOVER_SPEED_MPS, -side * RECOVER_TURN_RADPS
+        elif _sweep_clear(processed):
+            # nothing within the body's turning circle: turn on the spot away from it
+            self._recover_speed = 0.0
+            self._recover_turn = -(side or 1.0) * 2.0 * RECOVER_TURN_RADPS
+        else:
+            return None
+        if not drive.fire("recover"):
+            return None
+        self.recoveries += 1
+        self._recover_until_s = now_s + RECOVER_S
+        log.info("recovering", layer="executive", robot=ctx.robot, bumper=state.bumper,
+                 protection=protection, backing=self._recover_speed < 0.0)
+        return MotionCommand(self._recover_speed, self._recover_turn, now_s, "recovering")
 
     # ----------------------------------------------------------------- guidance
 
@@ -254,7 +383,8 @@ class Executive:
         goal = building.corridor(target.corridor)
         if same:
             delta_m = target.along_m - state.along_m
-            lateral_m = _branch_lateral(goal, target.along_m)
+            lateral_m = (target.lateral_m if target.lateral_m is not None
+                         else _branch_lateral(goal, target.along_m))
             if lateral_m is None or abs(delta_m) > APPROACH_M:
                 return self._along(goal, delta_m)
             # the last metres to a branch: head straight for the branch's mouth
@@ -262,7 +392,8 @@ class Executive:
             across_m = lateral_m - state.lateral_m
             vx, vy = delta_m * c - across_m * s, delta_m * s + across_m * c
             error = wrap_angle(math.atan2(vy, vx) - state.pose.yaw_rad)
-            distance = abs(delta_m)
+            distance = (math.hypot(delta_m, across_m) if target.lateral_m is not None
+                        else abs(delta_m))
             return (distance if abs(error) <= math.pi / 2.0 else -distance), error
         here = building.corridor(state.corridor)
         branch_m: float | None = None
@@ -290,10 +421,25 @@ class Executive:
         return (distance if abs(error) <= math.pi / 2.0 else -distance), error
 
     def _along(self, corridor: Any, delta_m: float) -> tuple[float, float]:
-        """Signed distance and heading error for ``delta_m`` along ``corridor``'s axis."""
-        yaw = corridor.orientation_rad + (0.0 if delta_m >= 0.0 else math.pi)
-        error = wrap_angle(yaw - self.context.state.pose.yaw_rad)
+        """Signed distance and heading error for ``delta_m`` along ``corridor``'s axis.
+
+        Where the robot is closer than :data:`SIDE_CLEARANCE_M` to a side wall (by its
+        estimate), the correction back into the band is kept in ``self._lateral_rad``.
+        """
+        state = self.context.state
+        forward = delta_m >= 0.0
+        yaw = corridor.orientation_rad + (0.0 if forward else math.pi)
+        error = wrap_angle(yaw - state.pose.yaw_rad)
         distance = abs(delta_m)
+        if state.corridor == corridor.number:
+            room_m = max(corridor.width_m / 2.0 - SIDE_CLEARANCE_M, 0.0)
+            off_m = state.lateral_m - max(-room_m, min(room_m, state.lateral_m))
+            if off_m:
+                # driving against the corridor's direction, the robot's left is its right
+                toward = -off_m if forward else off_m
+                correction = math.atan2(toward, LATERAL_LOOKAHEAD_M)
+                self._lateral_rad = max(-MAX_LATERAL_CORRECTION_RAD,
+                                        min(MAX_LATERAL_CORRECTION_RAD, correction))
         return (distance if abs(error) <= math.pi / 2.0 else -distance), error
 
     # ----------------------------------------------------------------- layer III

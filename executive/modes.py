@@ -2,7 +2,8 @@
 
 Four machines, each a table of states and ``(trigger, source, dest, guards)`` rows:
 
-- ``drive``: autonomous fuzzy navigation, optical line-tracking, stopped, teleoperated;
+- ``drive``: autonomous fuzzy navigation, optical line-tracking, stopped, recovering (backing
+  off after a bump or a protection field blocked too long), teleoperated;
   guards ``line_seen`` and ``protection_free``;
 - ``elevator``: call -> wait -> doors open -> enter by line-tracking -> select floor -> ride ->
   doors open -> exit -> done, or failed on a timeout (then retry, possibly another elevator);
@@ -60,8 +61,9 @@ T = TransitionRow
 
 DRIVE = MachineTable(
     name="drive",
-    summary="drive mode: fuzzy navigation, optical line-tracking, stopped, teleoperated",
-    states=("autonomous", "line_tracking", "stopped", "teleoperated"),
+    summary="drive mode: fuzzy navigation, optical line-tracking, stopped, recovering from a"
+            " bump or a blocked protection field, teleoperated",
+    states=("autonomous", "line_tracking", "stopped", "recovering", "teleoperated"),
     initial="stopped",
     transitions=(
         T("track_line", "autonomous", "line_tracking", ("line_seen",)),
@@ -69,7 +71,10 @@ DRIVE = MachineTable(
         T("stop", ("autonomous", "line_tracking"), "stopped"),
         T("resume", "stopped", "autonomous", ("protection_free",)),
         T("resume_line", "stopped", "line_tracking", ("line_seen", "protection_free")),
-        T("teleoperate", ("autonomous", "line_tracking", "stopped"), "teleoperated"),
+        T("recover", ("autonomous", "line_tracking", "stopped"), "recovering"),
+        T("recovered", "recovering", "stopped"),
+        T("teleoperate", ("autonomous", "line_tracking", "stopped", "recovering"),
+          "teleoperated"),
         T("release", "teleoperated", "stopped"),
     ),
 )

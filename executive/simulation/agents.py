@@ -66,6 +66,33 @@ class AgentEvent:
     data: dict[str, Any] = field(default_factory=dict)
 
 
+def body_zones() -> Any:
+    """The warning and protection fields of the simulated 0.8 x 0.6 m robot (robot frame,
+    origin at its centre, the front laser at the front edge, 0.4 m ahead):
+
+    - ``protection``: 0.25 m ahead of the front edge, as wide as the body (beside the body
+      is the bumper's business), below 0.5 m/s; ``protection_fast``: 0.6 m ahead from
+      0.5 m/s (the stopping distance);
+    - ``warning``: 1.5 m ahead of the front edge, 0.5 m either side of the centre line,
+      speed limit 0.3 m/s.
+    """
+    from executive.datalayer.zones import Zone, ZoneSet, ZoneShape
+    from executive.datatypes import ZoneState
+
+    front, side = 0.4, 0.29
+    return ZoneSet([
+        Zone(name="protection", state=ZoneState.PROTECTION, shape=ZoneShape.RECTANGLE,
+             x_min_m=front - 0.05, x_max_m=front + 0.25, y_min_m=-side, y_max_m=side,
+             max_speed_mps=0.5, speed_limit_mps=0.0),
+        Zone(name="protection_fast", state=ZoneState.PROTECTION, shape=ZoneShape.RECTANGLE,
+             x_min_m=front - 0.05, x_max_m=front + 0.6, y_min_m=-side, y_max_m=side,
+             min_speed_mps=0.5, speed_limit_mps=0.0),
+        Zone(name="warning", state=ZoneState.WARNING, shape=ZoneShape.RECTANGLE,
+             x_min_m=front - 0.05, x_max_m=front + 1.5, y_min_m=-0.5, y_max_m=0.5,
+             speed_limit_mps=0.3),
+    ], source="<simulated robot body>")
+
+
 def failure_reason(tree: py_trees.behaviour.Behaviour) -> str:
     """The deepest failed node of a tree with its feedback, e.g. ``to pickup: go_to_failed``.
 
@@ -108,7 +135,8 @@ class ExecutiveAgent:
         idle = py_trees.behaviours.Success(name="idle")
         if matcher is None:  # layer III: the fuzzy matcher with its localizer when installed
             matcher = "fuzzy" if "fuzzy" in catalog.registry("matcher") else "dead_reckoning"
-        self.executive = Executive(context=self.context, tree=idle, data_layer=DataLayer(),
+        self.executive = Executive(context=self.context, tree=idle,
+                                   data_layer=DataLayer(zones=body_zones()),
                                    extractor=extractor, matcher=matcher,
                                    namespace=self.namespace, catalog=catalog)
         self._localized = getattr(self.executive, "localizer", None) is not None
@@ -260,6 +288,7 @@ class ExecutiveAgent:
         state.floor = self.robot.pose.floor
         state.battery_fraction = float(self.robot.battery.charge)
         state.line_seen = self.world.lines.detect(self.robot.pose) is not None
+        state.bumper = self.robot.in_contact
         if self._localized and self.executive.cycles > 0:
             return
         odometry = self.robot.drive.odometry

@@ -229,6 +229,10 @@ class MissionServer:
                                                              model))
         self.kinds: dict[str, str] = {}
         self.attempts: Counter[str] = Counter()
+        #: The robots a job has failed on: it goes to another robot while there is one.
+        self.failed_on: dict[str, set[str]] = {}
+        #: The robots alive at the latest dispatch.
+        self.fleet: set[str] = set()
         self.retry_at: dict[str, float] = {}
         self.custody: dict[str, str] = {}  # job -> robot carrying its item
         self.delivered_at: dict[str, float] = {}
@@ -282,6 +286,7 @@ class MissionServer:
     def dispatch(self, now_s: float, agents: Sequence[Any]) -> int:
         """Start tasks on the free robots; return how many were started."""
         started = 0
+        self.fleet = {a.name for a in agents if a.alive}
         free = [a for a in agents if a.alive and not a.busy]
         # A robot carrying an item delivers it first (custody stays with it).
         for agent in list(free):
@@ -309,6 +314,15 @@ class MissionServer:
                   if self.retry_at.get(j.id, 0.0) <= now_s]
         if not free or not queued:
             return started
+        free_names = {a.name for a in free}
+        # A job that failed on a robot waits for another one while another is alive (the
+        # failure may be that robot's: a stuck base, a lost pose).
+        queued = [j for j in queued
+                  if not self.failed_on.get(j.id)
+                  or free_names - self.failed_on[j.id]
+                  or not (self.fleet - self.failed_on[j.id])]
+        if not queued:
+            return started
         robots = [RobotSpec(name=a.name, start=self.robot_places(a.name),
                             available_from_s=now_s, battery=max(a.battery, 0.0),
                             drain_per_s=1.0 / 28800.0, capacity_kg=CAPACITY_KG, slots=1)
@@ -324,25 +338,49 @@ class MissionServer:
         taken: set[str] = set()
         for robot, stops in sorted(schedule.stops.items()):
             agent = by_name.get(robot)
-            if agent is None:
+            if agent is not None and self._start_first(agent, stops, taken, now_s):
+                del by_name[robot]
+                started += 1
+        # A robot left without a job (its first one had failed on it): schedule it alone
+        # on the jobs it may take.
+        for name, agent in sorted(by_name.items()):
+            mine = [j for j in queued if j.id not in taken and self._may_take(j.id, name)]
+            if not mine:
                 continue
-            first = next((s for s in stops if s.job is not None and s.kind == "pickup"
-                          and s.job not in taken), None)
-            if first is None:
+            spec = [r for r in robots if r.name == name]
+            try:
+                alone, _ = self._schedule(mine, spec, now_s)
+            except PlanningError:
                 continue
-            job = self.book.get(first.job)
-            if job.state is not JobState.QUEUED:
-                continue
-            taken.add(job.id)
-            self.book.transition(job.id, JobState.ASSIGNED, at_s=now_s, robot=robot)
-            kind = self.kinds.get(job.id, "job")
-            if kind == "visit":
-                agent.start(Task("visit", job.id, None, self.place(job.delivery)), now_s)
-            else:
-                agent.start(Task("job", job.id, self.place(job.pickup),
-                                 self.place(job.delivery)), now_s)
-            started += 1
+            if self._start_first(agent, alone.stops.get(name, []), taken, now_s):
+                started += 1
         return started
+
+    def _start_first(self, agent: Any, stops: Sequence[Any], taken: set[str],
+                     now_s: float) -> bool:
+        """Start the first pickup of ``stops`` that ``agent`` may take; True if one."""
+        first = next((s for s in stops if s.job is not None and s.kind == "pickup"
+                      and s.job not in taken and self._may_take(s.job, agent.name)), None)
+        if first is None:
+            return False
+        job = self.book.get(first.job)
+        if job.state is not JobState.QUEUED:
+            return False
+        taken.add(job.id)
+        self.book.transition(job.id, JobState.ASSIGNED, at_s=now_s, robot=agent.name)
+        kind = self.kinds.get(job.id, "job")
+        if kind == "visit":
+            agent.start(Task("visit", job.id, None, self.place(job.delivery)), now_s)
+        else:
+            agent.start(Task("job", job.id, self.place(job.pickup),
+                             self.place(job.delivery)), now_s)
+        return True
+
+    def _may_take(self, job_id: str, robot: str) -> bool:
+        """Whether ``robot`` may take ``job_id``: not after failing it while another robot
+        of the fleet has not."""
+        tried = self.failed_on.get(job_id)
+        return not tried or robot not in tried or not (self.fleet - tried)
 
     def _schedule(self, queued: list[Job], robots: list[RobotSpec], now_s: float
                   ) -> tuple[Any, list[tuple[str, str]]]:
@@ -430,6 +468,7 @@ class MissionServer:
             self.charge_retry_at[robot] = now_s + RETRY_DELAY_S
             return
         self.attempts[job_id] += 1
+        self.failed_on.setdefault(job_id, set()).add(robot)
         job = self.book.get(job_id)
         if job.state in (JobState.DELIVERED, JobState.FAILED):
             return

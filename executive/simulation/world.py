@@ -42,8 +42,9 @@ log = structlog.get_logger()
 
 FRONT_MOUNT = Pose(0.4, 0.0, 0.0)
 REAR_MOUNT = Pose(-0.4, 0.0, math.pi)
-#: How close (m) the robot's centre may come to a wall before it counts as a collision.
-COLLISION_M = 0.28
+#: The robot's body (m): what may not overlap a wall (see :func:`footprint_hits`).
+BODY_LENGTH_M = 0.8
+BODY_WIDTH_M = 0.6
 
 
 def component_rng(seed: int, name: str) -> np.random.Generator:
@@ -189,10 +190,12 @@ class World:
         kinds = np.asarray(geo.kinds)
         # Office doors count as walls (only people open them); automatic and elevator doors
         # are passed when open, cabins are entered.
+        # The charger's contacts are there to be touched by the docking robot.
         walls = keep & ~np.isin(kinds, [int(SegmentKind.AUTOMATIC_DOOR),
                                         int(SegmentKind.ELEVATOR_DOOR),
                                         int(SegmentKind.DOOR_SIGN),
-                                        int(SegmentKind.ELEVATOR_CABIN)])
+                                        int(SegmentKind.ELEVATOR_CABIN),
+                                        int(SegmentKind.CHARGER)])
         return np.asarray(geo.segments, dtype=np.float64)[walls].reshape(-1, 4)
 
     def _build_doors(self) -> None:
@@ -333,7 +336,10 @@ class World:
         drive, battery = robot.drive, robot.battery
         before = drive.pose
         if robot.riding is None:
+            saved = drive.snapshot()
             drive.integrate(dt_s)
+            if drive.pose is not before:
+                self._check_collision(robot, before, saved, now_s)
         battery.working = drive.moving or robot.riding is not None
         battery.charge_rate_per_s = (self.charger.charge_rate(robot.name)
                                      if self.charger is not None and robot.charging else 0.0)
@@ -346,7 +352,6 @@ class World:
             robot.place = self.locator.locate(pose)
             robot.located = pose
         if pose is not before and (pose.x_m, pose.y_m) != (before.x_m, before.y_m):
-            self._check_collision(robot, pose, now_s)
             self._count_doors(robot, before, pose)
             last = robot.path[-1] if robot.path else None
             if (last is None or last[0] != pose.floor
@@ -355,27 +360,27 @@ class World:
         self._elevator(robot, now_s)
         self._hold_doors(robot, now_s)
 
-    def _check_collision(self, robot: SimRobot, pose: Pose, now_s: float) -> None:
-        seg = self._walls[pose.floor]
-        if not len(seg):
-            return
-        a, b = seg[:, :2], seg[:, 2:]
-        ab = b - a
-        p = np.array([pose.x_m, pose.y_m])
-        t = np.clip(((p - a) * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-12), 0, 1)
-        d = np.hypot(*(a + t[:, None] * ab - p).T).min()
-        if d < COLLISION_M:
-            if not robot.in_contact:  # count each contact once, not every cycle of it
-                robot.collisions += 1
-                self.collision_log.append((now_s, robot.name, pose.floor, pose.x_m, pose.y_m,
-                                           robot.place))
-                log.warning("robot_collided", layer="simulation", robot=robot.name,
-                            x_m=round(pose.x_m, 2), y_m=round(pose.y_m, 2), floor=pose.floor)
-            robot.in_contact = True
-            robot.drive.place(_back_off(pose, robot.drive.pose))
-            robot.drive.send(type(robot.drive.command)(0.0, 0.0))
-        elif d > COLLISION_M + 0.1:
+    def _check_collision(self, robot: SimRobot, before: Pose, saved: Any, now_s: float) -> None:
+        """A move that pushes the body into a wall does not happen: the base stalls there
+        (pose and encoders as before the step) and the bumper is pressed. A body already
+        touching a wall may move so that it reaches no deeper in (back out, slide along)."""
+        pose = robot.drive.pose
+        walls = self._walls[pose.floor]
+        depth = footprint_depth(walls, pose)
+        if depth <= 0.0:
             robot.in_contact = False
+            return
+        if depth <= footprint_depth(walls, before) + 1e-9:
+            robot.in_contact = True  # backing out of a contact, or sliding along it
+            return
+        robot.drive.restore(saved)
+        if not robot.in_contact:  # count each contact once, not every cycle of it
+            robot.collisions += 1
+            self.collision_log.append((now_s, robot.name, before.floor, before.x_m,
+                                       before.y_m, robot.place))
+            log.warning("robot_collided", layer="simulation", robot=robot.name,
+                        x_m=round(before.x_m, 2), y_m=round(before.y_m, 2), floor=before.floor)
+        robot.in_contact = True
 
     def _count_doors(self, robot: SimRobot, before: Pose, pose: Pose) -> None:
         for number, info in self.door_info.items():
@@ -436,10 +441,52 @@ class World:
         return int(sum(car.rides for car in self.elevators.values()))
 
 
-def _back_off(pose: Pose, now: Pose) -> Pose:
-    """Where a robot that touched a wall ends: 5 cm back along its heading."""
-    return Pose(now.x_m - 0.05 * math.cos(now.yaw_rad), now.y_m - 0.05 * math.sin(now.yaw_rad),
-                now.yaw_rad, now.floor)
+def footprint_depth(walls: np.ndarray, pose: Pose, *, length_m: float = BODY_LENGTH_M,
+                    width_m: float = BODY_WIDTH_M) -> float:
+    """How deep the robot's body at ``pose`` reaches into the ``(N, 4)`` wall segments.
+
+    0 when no segment crosses the ``length_m`` x ``width_m`` rectangle; else the largest
+    distance (m) from the rectangle's border inwards to a segment's nearest point inside it
+    (so a body sliding out of a contact sees the depth fall). Liang-Barsky clipping of every
+    segment near the robot against the rectangle, vectorised.
+    """
+    if not len(walls):
+        return 0.0
+    hl, hw = length_m / 2.0, width_m / 2.0
+    reach = math.hypot(hl, hw)
+    x0, y0, x1, y1 = walls[:, 0], walls[:, 1], walls[:, 2], walls[:, 3]
+    near = ((np.minimum(x0, x1) <= pose.x_m + reach) & (np.maximum(x0, x1) >= pose.x_m - reach)
+            & (np.minimum(y0, y1) <= pose.y_m + reach) & (np.maximum(y0, y1) >= pose.y_m - reach))
+    if not near.any():
+        return 0.0
+    seg = walls[near]
+    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+    ax, ay = seg[:, 0] - pose.x_m, seg[:, 1] - pose.y_m
+    bx, by = seg[:, 2] - pose.x_m, seg[:, 3] - pose.y_m
+    u0, v0 = ax * c + ay * s, -ax * s + ay * c  # robot frame: u ahead, v left
+    du, dv = bx * c + by * s - u0, -bx * s + by * c - v0
+    lo = np.zeros(len(seg))
+    hi = np.ones(len(seg))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for p, q, half in ((du, u0, hl), (dv, v0, hw)):
+            t_a, t_b = (-half - q) / p, (half - q) / p
+            inside = np.abs(q) <= half
+            parallel = p == 0.0
+            t_in = np.where(parallel, np.where(inside, 0.0, 2.0), np.minimum(t_a, t_b))
+            t_out = np.where(parallel, np.where(inside, 1.0, -1.0), np.maximum(t_a, t_b))
+            lo, hi = np.maximum(lo, t_in), np.minimum(hi, t_out)
+    hit = lo <= hi
+    if not hit.any():
+        return 0.0
+    # depth: for the clipped part of each hit segment, how far inside the border it gets
+    # (evaluated at the clipped end points and the point nearest the centre)
+    t_c = np.clip(-(u0 * du + v0 * dv) / np.maximum(du * du + dv * dv, 1e-12), lo, hi)
+    depth = 0.0
+    for t in (lo, hi, t_c):
+        u, v = u0 + t * du, v0 + t * dv
+        d = np.minimum(hl - np.abs(u), hw - np.abs(v))
+        depth = max(depth, float(np.max(np.where(hit, d, 0.0))))
+    return max(depth, 1e-9)
 
 
 def _door_code(building: Building, number: int) -> Secret | None:

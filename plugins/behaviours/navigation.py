@@ -25,6 +25,26 @@ from executive.spatialdb.model import CorridorType
 
 APPROACH_M = 1.5  # stop this far before an automatic door and request it
 LINE_TOLERANCE_M = 0.1  # the guide line in front of an elevator is this narrow (about)
+#: Out of an elevator the robot drives this far off the wall of the hall before it turns.
+EXIT_CLEARANCE_M = 1.0
+#: How close to the middle of the cabin the robot stops (m).
+CABIN_TOLERANCE_M = 0.15
+
+
+def exit_lateral(ctx: RobotContext, corridor: int, along_m: float) -> float | None:
+    """Where across ``corridor`` a robot leaving a branch at ``along_m`` (an elevator's
+    door in its wall) should stand before it turns: the branch's offset, kept
+    :data:`EXIT_CLEARANCE_M` off the walls. ``None`` when no branch opens in a side wall
+    there."""
+    building = ctx.building
+    if building is None or not building.has_corridor(corridor):
+        return None
+    c = building.corridor(corridor)
+    room_m = max(c.width_m / 2.0 - EXIT_CLEARANCE_M, 0.0)
+    for point in c.branch_points:
+        if abs(point[0] - along_m) <= 1.5 and abs(point[1]) > room_m:
+            return max(-room_m, min(room_m, point[1]))
+    return None
 
 
 def find_door(ctx: RobotContext, number: int) -> tuple[int, float, Secret | None] | None:
@@ -161,7 +181,9 @@ class ElevatorRide:
                 self._approach()  # not on the line yet: find it
             ctx.machines.drive.fire("track_line")
             if m.fire("enter"):
-                ctx.drive_to(self.elevator, self.cabin_m, tolerance_m=0.5)
+                # all of the body inside before the doors close: the cabin is hardly
+                # longer than the robot
+                ctx.drive_to(self.elevator, self.cabin_m, tolerance_m=CABIN_TOLERANCE_M)
                 self._phase()
         elif state == "entering" and ctx.target.reached(ctx.state):
             m.fire("entered")
@@ -172,7 +194,8 @@ class ElevatorRide:
         elif state == "riding" and cabin.stop == self.to_stop and cabin.doors_open:
             m.fire("doors_opened")
             m.fire("exit")
-            ctx.drive_to(self.exit_corridor, self.exit_along_m)
+            ctx.drive_to(self.exit_corridor, self.exit_along_m,
+                         lateral_m=exit_lateral(ctx, self.exit_corridor, self.exit_along_m))
             self._phase()
         elif state == "exiting" and ctx.target.reached(ctx.state):
             m.fire("exited")

@@ -93,6 +93,17 @@ class SimulatedDiffDrive(Drive):
             self.odometry = Pose(self.odometry.x_m, self.odometry.y_m, self.odometry.yaw_rad,
                                  pose.floor)
 
+    def snapshot(self) -> tuple[Pose, Pose, float, float, float]:
+        """What :meth:`integrate` changes: true pose, odometry, encoders, distance."""
+        return (self.pose, self.odometry, self.encoder_left_m, self.encoder_right_m,
+                self.distance_m)
+
+    def restore(self, saved: tuple[Pose, Pose, float, float, float]) -> None:
+        """Undo the steps since :meth:`snapshot`: the base stalled against a wall (the motor
+        controller's stall detection holds the wheels, so the encoders do not count)."""
+        (self.pose, self.odometry, self.encoder_left_m, self.encoder_right_m,
+         self.distance_m) = saved
+
     def footprint(self) -> Box:
         """The robot's body at its true pose, as the other robots' lasers see it."""
         p = self.pose

@@ -172,8 +172,16 @@ def test_elevator_ride_with_fake_cabin(tmp_path, registry) -> None:
     root.tick_once()
     assert ctx.machines.elevator.state == "exiting"
     exit_target = ctx.target
+    hall = building.corridor(exit_target.corridor)
+    # out of the car the robot first drives 1 m off the hall's wall, then turns
+    assert exit_target.lateral_m is not None
+    assert abs(exit_target.lateral_m) == hall.width_m / 2.0 - 1.0
     ctx.state.corridor, ctx.state.along_m, ctx.state.floor = (exit_target.corridor,
                                                                exit_target.along_m, 1)
+    ctx.state.lateral_m = hall.width_m / 2.0  # still in the doorway
+    root.tick_once()
+    assert root.status == Status.RUNNING
+    ctx.state.lateral_m = exit_target.lateral_m
     root.tick_once()
     assert root.status == Status.SUCCESS
     assert ctx.machines.drive.state == "autonomous"

@@ -66,6 +66,16 @@ def test_failed_attempts_are_retried_then_fail_with_reason(scenario_text, sim_ca
     assert history.count(JobState.ASSIGNED) == 3
 
 
+def test_a_failed_job_goes_to_another_robot(scenario_text, sim_catalog) -> None:  # type: ignore[no-untyped-def]
+    sim = Simulation(scenario_text(BASE, jobs=JOBS), catalog=sim_catalog,
+                     agent_factory=scripted_factory(fail_jobs={"J1": 2}))
+    report = sim.run()
+    accounted(report)
+    robots = [t.robot for t in sim.server.book.history("J1") if t.dest is JobState.ASSIGNED]
+    assert len(robots) == 3 and len(set(robots)) == 3  # never twice on the robot it failed on
+    assert sim.server.book.get("J1").state is JobState.DELIVERED
+
+
 def test_dead_robot_hands_over_and_fails_what_it_carries(scenario_text, sim_catalog) -> None:  # type: ignore[no-untyped-def]
     text = BASE + """faults:
   - {at: "08:25", kind: robot_dies, robot: r2}
