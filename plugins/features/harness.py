@@ -91,6 +91,12 @@ class _Stats:
     obst_total: int = 0
     curved_orient: list[float] = field(default_factory=list)
     curved_width: list[float] = field(default_factory=list)
+    misses: dict[str, int] = field(default_factory=dict)  # miss class -> count
+    false_alarms: dict[str, int] = field(default_factory=dict)  # detected type -> count
+
+    def count(self, table: dict[str, int], key: str) -> None:
+        """Add one to ``table[key]``."""
+        table[key] = table.get(key, 0) + 1
 
 
 # --------------------------------------------------------------------------- corridors
@@ -266,6 +272,8 @@ def evaluate(extractor: FeatureExtractor, cases: Sequence[Case], *, gate_m: floa
         st.total += 1
         if not f.corridor:
             st.fn += len(case.landmarks)
+            for t in case.landmarks:
+                st.count(st.misses, f"{t.type.value} (no corridor: {_reason_class(f.reason)})")
             st.obst_total += len(case.obstacles)
             continue
         st.found += 1
@@ -294,6 +302,7 @@ def _score_landmarks(st: _Stats, f: Features, case: Case, gate_m: float) -> None
     for lm in f.landmarks:
         if lm.type is LandmarkType.BRANCH:
             st.fp += 1
+            st.count(st.false_alarms, lm.type.value)
             continue
         w = case.pose.compose(Pose(lm.x_m, lm.y_m))
         best, best_d = -1, gate_m
@@ -312,7 +321,23 @@ def _score_landmarks(st: _Stats, f: Features, case: Case, gate_m: float) -> None
             # from what is visible of it (a protrusion cut off by the field of view looks like
             # a fire extinguisher): neither a hit nor a false alarm.
             st.fp += 1
+            st.count(st.false_alarms, lm.type.value)
     st.fn += used.count(False)
+    for t, hit in zip(truth, used, strict=True):
+        if not hit:
+            st.count(st.misses, _miss_class(t, case))
+
+
+def _miss_class(t: TruthLandmark, case: Case) -> str:
+    """A missed landmark's class: its type and how far along the corridor from the robot."""
+    along = abs(t.x_m - case.pose.x_m)
+    where = "beside the robot" if along < 1.0 else ("1-4 m" if along < 4.0 else "beyond 4 m")
+    return f"{t.type.value} {where}"
+
+
+def _reason_class(reason: str | None) -> str:
+    """A no-corridor reason without its numbers."""
+    return "".join(ch for ch in (reason or "") if not (ch.isdigit() or ch == ".")).strip()
 
 
 # --------------------------------------------------------------------------- real logs
@@ -469,6 +494,8 @@ def _summary(st: _Stats) -> dict[str, float]:
     out["obstacle_class_accuracy"] = st.obst_ok / st.obst_total if st.obst_total else math.nan
     out["curved_orientation_mean_deg"] = stat(st.curved_orient, np.mean)
     out["curved_width_median_err_m"] = stat(st.curved_width, np.median)
+    out["landmark_misses"] = float(st.fn)
+    out["landmark_false_alarms"] = float(st.fp)
     return out
 
 
@@ -478,7 +505,10 @@ def run_harness(*, quick: bool = False, real_logs: bool = True) -> dict[str, Any
     results: dict[str, Any] = {"cases": len(cases), "variants": {}, "real": {}}
     sample = [c.scan for c in cases[: 30 if quick else 120]]
     for name, factory in VARIANTS.items():
-        summary = _summary(evaluate(factory(), cases))
+        stats = evaluate(factory(), cases)
+        summary = _summary(stats)
+        results.setdefault("misses", {})[name] = dict(sorted(stats.misses.items()))
+        results.setdefault("false_alarms", {})[name] = dict(sorted(stats.false_alarms.items()))
         best, median = throughput_stats(factory(), sample, min_time_s=0.3 if quick else 2.0)
         summary["scans_per_s"] = best
         summary["scans_per_s_median"] = median
@@ -508,6 +538,12 @@ def format_table(results: dict[str, Any]) -> str:
             v = variants[n].get(key, math.nan)
             row += f"{v:20.4g}" if isinstance(v, float) and math.isfinite(v) else f"{'-':>20s}"
         lines.append(row)
+    for label, table in (("misses", results.get("misses", {})),
+                         ("false alarms", results.get("false_alarms", {}))):
+        for name in ("roco", "split_merge"):
+            if table.get(name):
+                lines.append(f"{name} landmark {label}: "
+                             + ", ".join(f"{k} x{v}" for k, v in table[name].items()))
     for name, real in results.get("real", {}).items():
         if isinstance(real, str):
             lines.append(f"real logs ({name}): {real}")

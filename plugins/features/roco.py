@@ -33,8 +33,13 @@ Refinements (O(n), on by default, measured separately by the harness):
   parallel line ``min_depth`` to ``max_bump_depth`` behind or in front of a fitted wall that
   the side's points cover for longer (by ``wall_margin``, gaps counted up to
   ``wall_cover_cap_m``) replaces it (a niche close by outvotes far wall in the bin count).
+  When the paired bins span less than ``min_span_m`` (a recess or bump beside the robot
+  takes them; far ahead a bin holds one wall only), the span is where each list sits on its
+  own wall's offset, over the stretch where both walls are seen.
 
-Landmark safeguards (``landmark_occlusion``, ``bump_attach_gap_m``): a recess whose near edge
+Landmark points with no scan-order neighbour in the run are range noise and are dropped
+before the edges are placed. Landmark safeguards (``landmark_occlusion``,
+``bump_attach_gap_m``): a recess whose near edge
 follows a point standing in the corridor (occluded), or whose back is all in its jamb's
 shadow, and a bump whose front is not in sight, are not reported (they cannot be placed); a
 bump whose face runs on, in scan order, into points deeper in the corridor is an object by
@@ -43,8 +48,8 @@ the wall, not a bump.
 Implementation: the loops over the points run in numba kernels
 (:mod:`plugins.features.roco_jit`, ``cache=True``): at 361 points numpy's per-call overhead,
 not arithmetic, dominated (~900 calls per scan). One compiled call per scan does the seed,
-the passes, the fit, landmarks and obstacles; only scalars and two small record arrays come
-back. :meth:`RocoExtractor.extract_batch` takes ``(M, N)`` arrays.
+the passes, the fit, the orientation checks, landmarks and obstacles in the robot frame;
+one packed float64 vector comes back. :meth:`RocoExtractor.extract_batch` takes ``(M, N)`` arrays.
 
 Angles: ``wall_orientation_rad`` is the direction of the walls in the robot frame, 0 =
 parallel to the heading, positive = the walls run off to the left, in (-pi/2, pi/2].
@@ -55,7 +60,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar
 
 import numpy as np
 import structlog
@@ -65,15 +70,9 @@ from executive.errors import ConfigError
 from executive.hookspecs import hookimpl
 from executive.interfaces import FeatureExtractor
 from plugins.features import roco_jit as jit
-from plugins.features.corridor import (
-    LandmarkRules,
-    ObstacleRules,
-    no_corridor,
-    with_overrides,
-    wrap_half,
-)
-from plugins.features.roco_jit import REASONS, scan_kernel
-from plugins.features.roco_landmarks import landmarks_of, obstacles_of
+from plugins.features.corridor import LandmarkRules, ObstacleRules, no_corridor, with_overrides
+from plugins.features.roco_jit import REASONS, features_kernel
+from plugins.features.roco_landmarks import landmarks_from, obstacles_from
 
 log = structlog.get_logger()
 
@@ -132,18 +131,6 @@ class RocoOptions:
         return cls(iterate=False, subbin=False, fit=False, tangent_seed=False, **overrides)
 
 
-class _Pass(NamedTuple):
-    """The final ROCO pass, in the frame rotated by ``theta`` (walls ``v = slope*u + c``)."""
-
-    theta: float
-    slope: float
-    width: float
-    c_left: float
-    c_right: float
-    u_min: float
-    u_max: float
-
-
 class RocoExtractor(FeatureExtractor):
     """ROCO: corridor width, wall/robot/navigation orientation, landmarks and obstacles."""
 
@@ -163,8 +150,12 @@ class RocoExtractor(FeatureExtractor):
     # ----------------------------------------------------------------- public
 
     def extract(self, scan: ProcessedScan, *, previous: Features | None = None) -> Features:
-        """Features of ``scan``; ``previous`` (the last result on this stream) seeds the frame."""
-        return self.extract_xy(scan.x_m, scan.y_m, stamp_s=scan.stamp_s, previous=previous)
+        """Features of ``scan``; ``previous`` (the last result on this stream) seeds the frame.
+
+        The per-cycle path of layer II: the scan's points (1-D float64 arrays, checked by
+        :class:`~executive.datatypes.ProcessedScan`) go straight to the compiled kernel.
+        """
+        return self._run(scan.x_m, scan.y_m, scan.scan.stamp_s, previous)
 
     def extract_xy(
         self, x_m: Any, y_m: Any, *, stamp_s: float = 0.0, previous: Features | None = None
@@ -177,32 +168,7 @@ class RocoExtractor(FeatureExtractor):
             return no_corridor(stamp_s, self.name, "points are not numeric")
         if x.shape != y.shape:
             return no_corridor(stamp_s, self.name, "x and y differ in length")
-        if x.size == 0:
-            return no_corridor(stamp_s, self.name, "empty scan")
-        seeded = previous is not None and previous.corridor and math.isfinite(
-            previous.wall_orientation_rad
-        )
-        theta0 = previous.wall_orientation_rad if seeded else 0.0  # type: ignore[union-attr]
-        res = scan_kernel(x, y, theta0, seeded, self._prm, self._lprm, self._oprm, self._want)
-        if res[0] != 0:
-            return no_corridor(stamp_s, self.name, REASONS[res[0]].format(res[1]))
-        p = _Pass(*res[2:9])
-        wall = wrap_half(p.theta + math.atan(p.slope))
-        o = self.options
-        if seeded:
-            jump = abs(wrap_half(wall - theta0))
-            if jump > o.max_jump_rad:
-                return no_corridor(
-                    stamp_s, self.name,
-                    f"orientation jumped {math.degrees(jump):.0f} deg from the previous scan "
-                    "(junction or room)",
-                )
-        elif abs(wall) > o.max_orientation_rad:
-            return no_corridor(
-                stamp_s, self.name,
-                f"walls at {math.degrees(wall):.0f} deg to the heading (junction or room)",
-            )
-        return self._features(p, wall, stamp_s, res[9], res[10])
+        return self._run(x, y, stamp_s, previous)
 
     def extract_batch(
         self, x_m: Any, y_m: Any, *, stamps_s: Any = None, stream: bool = False,
@@ -218,49 +184,55 @@ class RocoExtractor(FeatureExtractor):
         y = np.ascontiguousarray(y_m, dtype=np.float64)
         if x.ndim != 2 or x.shape != y.shape:
             raise ConfigError(f"extract_batch wants two (M, N) arrays, not {x.shape} and {y.shape}")
-        stamps = np.arange(x.shape[0], dtype=np.float64) if stamps_s is None else np.asarray(
-            stamps_s, dtype=np.float64)
+        stamps = (np.arange(x.shape[0], dtype=np.float64) if stamps_s is None
+                  else np.asarray(stamps_s, dtype=np.float64)).tolist()
         out: list[Features] = []
         prev = previous
+        run = self._run
         for i in range(x.shape[0]):
-            f = self.extract_xy(x[i], y[i], stamp_s=float(stamps[i]),
-                                previous=prev if stream else None)
+            f = run(x[i], y[i], stamps[i], prev if stream else None)
             out.append(f)
             prev = f
         return out
 
-    # ----------------------------------------------------------------- features
+    # ----------------------------------------------------------------- the call
 
-    def _features(
-        self, p: _Pass, wall: float, stamp_s: float, records: np.ndarray, rows: np.ndarray
+    def _run(
+        self, x: np.ndarray, y: np.ndarray, stamp_s: float, previous: Features | None
     ) -> Features:
-        o = self.options
-        cos_d = 1.0 / math.sqrt(1.0 + p.slope * p.slope)
-        # The navigation point lies at y_max, in the frame of this pass (walls v = slope*u + c).
-        u_max, u_min = p.u_max, p.u_min
-        c, s = math.cos(p.theta), math.sin(p.theta)
-        centre_v = p.slope * u_max + 0.5 * (p.c_left + p.c_right)
-        navigation = math.atan2(u_max * s + centre_v * c, u_max * c - centre_v * s)
-        if o.keep_side == "right":
-            keep_v = p.slope * u_max + p.c_right + o.keep_distance_m / cos_d
-        else:
-            keep_v = p.slope * u_max + p.c_left - o.keep_distance_m / cos_d
-        landmarks = landmarks_of(records, p.theta)
-        obstacles = obstacles_of(rows, p.theta, o.obstacle_rules)
+        """One compiled call on contiguous float64 points, then the result objects."""
+        if x.size == 0:
+            return no_corridor(stamp_s, self.name, "empty scan")
+        theta0 = 0.0
+        seeded = False
+        if previous is not None and previous.corridor:
+            theta0 = previous.wall_orientation_rad
+            seeded = theta0 == theta0 and abs(theta0) != math.inf  # finite
+            if not seeded:
+                theta0 = 0.0
+        vals = features_kernel(x, y, theta0, seeded, self._prm, self._lprm, self._oprm,
+                               self._want).tolist()
+        status = vals[0]
+        if status != 0.0:
+            return no_corridor(stamp_s, self.name, REASONS[int(status)].format(vals[1]))
+        wall = vals[jit.H_WALL]
+        n_lm = int(vals[jit.H_N_LANDMARKS])
+        n_ob = int(vals[jit.H_N_OBSTACLES])
+        start = jit.N_HEAD + jit.LM_COLS * n_lm
         return Features(
             stamp_s=stamp_s,
             extractor=self.name,
             corridor=True,
-            width_m=float(p.width),
+            width_m=vals[jit.H_WIDTH],
             wall_orientation_rad=wall,
             robot_orientation_rad=-wall,
-            navigation_orientation_rad=navigation,
-            quality_m=float(u_max - u_min),
-            keep_right_target=(float(u_max * c - keep_v * s), float(u_max * s + keep_v * c)),
-            right_wall_m=float(-p.c_right * cos_d),
-            left_wall_m=float(p.c_left * cos_d),
-            landmarks=landmarks,
-            obstacles=obstacles,
+            navigation_orientation_rad=vals[jit.H_NAV],
+            quality_m=vals[jit.H_QUALITY],
+            keep_right_target=(vals[jit.H_KEEP_X], vals[jit.H_KEEP_Y]),
+            right_wall_m=vals[jit.H_RIGHT],
+            left_wall_m=vals[jit.H_LEFT],
+            landmarks=landmarks_from(vals, jit.N_HEAD, n_lm) if n_lm else (),
+            obstacles=obstacles_from(vals, start, n_ob) if n_ob else (),
         )
 
 
@@ -293,6 +265,9 @@ def _parameters(o: RocoOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     prm[jit.P_SIDE_CAP] = o.side_vote_cap_m
     prm[jit.P_COVER_CAP] = o.wall_cover_cap_m
     prm[jit.P_WALL_MARGIN] = o.wall_margin if o.fit and o.wall_check else 0.0
+    prm[jit.P_MAX_JUMP] = o.max_jump_rad
+    prm[jit.P_KEEP_LEFT] = float(o.keep_side == "left")
+    prm[jit.P_KEEP_DIST] = o.keep_distance_m
     r = o.landmark_rules
     lp = np.zeros(jit.N_LPARAMS)
     lp[jit.L_MIN_DEPTH] = r.min_depth_m
@@ -315,7 +290,7 @@ def _parameters(o: RocoOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     lp[jit.L_OCCLUSION] = float(o.landmark_occlusion)
     q = o.obstacle_rules
     op = np.array([q.margin_m, q.gap_m, float(q.min_points), q.person_max_m, q.robot_max_m,
-                   float(o.obstacles)])
+                   float(o.obstacles), q.protection_m, q.warning_m])
     return prm, lp, op
 
 

@@ -13,7 +13,8 @@ The kernels mirror the numpy reference step by step (the docstrings name the ste
 :mod:`plugins.features.roco` or :mod:`plugins.features.roco_landmarks` they implement);
 scalar parameters travel in one float64 vector (indices ``P_*``) to keep the call cheap.
 
-Status codes of :func:`solve` (``0`` = a corridor): see :data:`REASONS`.
+Status codes of :func:`solve` and :func:`features_kernel` (``0`` = a corridor): see
+:data:`REASONS`. :func:`features_kernel` is the one entry point ROCO calls per scan.
 """
 
 from __future__ import annotations
@@ -49,7 +50,10 @@ P_TOL_Q1 = 21
 P_SIDE_CAP = 22
 P_COVER_CAP = 23
 P_WALL_MARGIN = 24
-N_PARAMS = 25
+P_MAX_JUMP = 25
+P_KEEP_LEFT = 26
+P_KEEP_DIST = 27
+N_PARAMS = 28
 
 # Indices into the parameter vector of landmarks().
 L_MIN_DEPTH = 0
@@ -80,6 +84,27 @@ K_BRANCH = 3
 K_PROTRUSION = 4
 K_EXTINGUISHER = 5
 
+# The packed result of features_kernel(): header indices, then the landmark and obstacle rows.
+H_STATUS = 0
+H_VALUE = 1
+H_WIDTH = 2
+H_WALL = 3
+H_NAV = 4
+H_QUALITY = 5
+H_KEEP_X = 6
+H_KEEP_Y = 7
+H_RIGHT = 8
+H_LEFT = 9
+H_N_LANDMARKS = 10
+H_N_OBSTACLES = 11
+N_HEAD = 12
+LM_COLS = 6
+OB_COLS = 6
+
+# Status codes of features_kernel() beyond those of solve().
+S_JUMP = 9
+S_ORIENT = 10
+
 REASONS = {
     1: "no parallel walls within range",
     2: "no parallel walls (too few bins at the corridor width)",
@@ -89,6 +114,8 @@ REASONS = {
     6: "the walls are not confirmed by their points (junction or room)",
     7: "no valid points",
     8: "too few valid points ({:.0f})",
+    S_JUMP: "orientation jumped {:.0f} deg from the previous scan (junction or room)",
+    S_ORIENT: "walls at {:.0f} deg to the heading (junction or room)",
 }
 
 
@@ -147,29 +174,26 @@ def tangent_seed(x: np.ndarray, y: np.ndarray, seed: float, min_points: int,
     n_ok = 0
     m = 0
     for i in range(n - 1):
+        # Branch-free: unconditional stores, the counters advance only for steps kept.
         dx = x[i + 1] - x[i]
         dy = y[i + 1] - y[i]
         step2 = dx * dx + dy * dy
-        if not (step2 > 0.005 * 0.005 and step2 < 0.3 * 0.3):
-            continue
-        n_ok += 1
+        ok = (step2 > 0.005 * 0.005) & (step2 < 0.3 * 0.3)
+        n_ok += 1 if ok else 0
         a = dx * c + dy * s
         b = dy * c - dx * s
-        if a < 0.0:
-            a = -a
-            b = -b
-        if abs(b) > tan_max * a:
-            continue
-        d = math.degrees(math.atan(b / a)) if a > 0.0 else 90.0
-        if abs(d) > limit:
-            continue
+        flip = a < 0.0
+        a = -a if flip else a
+        b = -b if flip else b
+        d = math.degrees(math.atan(b / (a if a > 0.0 else 1.0))) if a > 0.0 else 90.0
+        keep = ok & (abs(b) <= tan_max * a) & (abs(d) <= limit)
         step = math.sqrt(step2)
         deg[m] = d
         w[m] = step
-        m += 1
-        cell = int(math.floor(d + limit + 0.5))
+        m += 1 if keep else 0
+        cell = int(math.floor(d + limit + 0.5)) if keep else 0
         if 0 <= cell < nh:
-            hist[cell] += step
+            hist[cell] += step if keep else 0.0
     if n_ok < min_points or m == 0:
         return seed
     peak = _smooth_argmax(hist, 2) - limit
@@ -259,26 +283,28 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
     u = np.empty(n)
     v = np.empty(n)
     umin = np.inf
+    # Branch-free loops (max/min, not if): which list entry a point sets is data-dependent
+    # and mispredicted branches cost more than the arithmetic at this size.
     for i in range(n):
-        u[i] = x[i] * c + y[i] * s
+        ui = x[i] * c + y[i] * s
+        u[i] = ui
         v[i] = y[i] * c - x[i] * s
-        if u[i] < umin:
-            umin = u[i]
+        umin = min(umin, ui)
     u0 = math.floor(umin / bin_m) * bin_m
     inv = 1.0 / bin_m
     k = np.empty(n, dtype=np.intp)
     nb = 0
     for i in range(n):
-        k[i] = int((u[i] - u0) * inv)
-        if k[i] + 1 > nb:
-            nb = k[i] + 1
+        ki = int((u[i] - u0) * inv)
+        k[i] = ki
+        nb = max(nb, ki + 1)
     left = np.full(nb, -np.inf)
     right = np.full(nb, np.inf)
     for i in range(n):
-        if v[i] > left[k[i]]:
-            left[k[i]] = v[i]
-        if v[i] < right[k[i]]:
-            right[k[i]] = v[i]
+        ki = k[i]
+        vi = v[i]
+        left[ki] = max(left[ki], vi)
+        right[ki] = min(right[ki], vi)
     diff = left - right
     ub_left = np.empty(nb)
     ub_right = np.empty(nb)
@@ -312,6 +338,8 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
         if d >= min_w and d <= max_w and abs(d - gb) <= tol + 0.5 * res:
             match[b] = True
             n_match += 1
+    cl = np.nan
+    cr = np.nan
     if fit:
         # Each list at its own wall's most frequent offset: a door or niche moves one list
         # entry only, so per side the plain wall is the offset that runs furthest. Where the
@@ -350,11 +378,21 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
     kmax = hits[n_match - 1]
     if subbin:
         for i in range(n):
-            if v[i] == left[k[i]]:
-                ub_left[k[i]] = u[i]
-            if v[i] == right[k[i]]:
-                ub_right[k[i]] = u[i]
+            ki = k[i]
+            ui = u[i]
+            vi = v[i]
+            ub_left[ki] = ui if vi == left[ki] else ub_left[ki]
+            ub_right[ki] = ui if vi == right[ki] else ub_right[ki]
     span = max(ub_left[kmax] - ub_left[kmin], ub_right[kmax] - ub_right[kmin])
+    if span < min_span and fit and np.isfinite(cl) and np.isfinite(cr):
+        # Far ahead at grazing angles a bin holds the points of one wall only, and a recess
+        # or a bump beside the robot takes the bins where both lists are filled: the span
+        # where each list sits on its own wall's offset (both walls seen) is the corridor.
+        k_lo, k_hi = _one_sided_span(left, right, ub_left, ub_right, cl, cr, tol, min_w,
+                                     max_w, min_bins, min_span)
+        if k_lo >= 0:
+            return (0, 0.0, u, v, k, left, right, ub_left, ub_right, match, k_lo, k_hi,
+                    cl - cr, 0.0, cl, cr)
     if span < min_span:
         return (4, span, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0,
                 0.0, 0.0)
@@ -403,6 +441,51 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
                 0.0, 0.0)
     return (0, 0.0, u, v, k, left, right, ub_left, ub_right, match, kmin, kmax, width, slope,
             c_left, c_right)
+
+
+@njit(cache=True)
+def _one_sided_span(left, right, ub_left, ub_right, cl, cr, tol, min_w, max_w, min_bins,
+                    min_span):  # noqa: ANN001, ANN202 - numba kernel
+    """The bins ``(k_lo, k_hi)`` between which both walls are seen, each list on its own.
+
+    A bin supports the left wall when its ``wall_left`` entry lies within ``tol`` of
+    ``cl`` (the right wall likewise with ``cr``); the span is the overlap of the two
+    walls' supported stretches. ``(-1, -1)`` when the walls are not parallel within the
+    width limits, a wall has fewer than ``min_bins`` supporting bins or the overlap is
+    shorter than ``min_span``.
+    """
+    if not (cl > 0.0 > cr and min_w <= cl - cr <= max_w):
+        return -1, -1
+    nb = left.size
+    n_l = 0
+    n_r = 0
+    l_lo = np.inf
+    l_hi = -np.inf
+    r_lo = np.inf
+    r_hi = -np.inf
+    for b in range(nb):
+        if abs(left[b] - cl) <= tol:
+            n_l += 1
+            l_lo = min(l_lo, ub_left[b])
+            l_hi = max(l_hi, ub_left[b])
+        if abs(right[b] - cr) <= tol:
+            n_r += 1
+            r_lo = min(r_lo, ub_right[b])
+            r_hi = max(r_hi, ub_right[b])
+    lo = max(l_lo, r_lo)
+    hi = min(l_hi, r_hi)
+    if n_l < min_bins or n_r < min_bins or hi - lo < min_span:
+        return -1, -1
+    k_lo = -1
+    k_hi = -1
+    for b in range(nb):
+        on_l = abs(left[b] - cl) <= tol and lo <= ub_left[b] <= hi
+        on_r = abs(right[b] - cr) <= tol and lo <= ub_right[b] <= hi
+        if on_l or on_r:
+            if k_lo < 0:
+                k_lo = b
+            k_hi = b
+    return k_lo, k_hi
 
 
 @njit(cache=True)
@@ -555,10 +638,10 @@ def solve(x_m, y_m, theta0, seeded, prm, lp):  # noqa: ANN001, ANN201 - numba ke
     for i in range(n_all):
         a = x_m[i]
         b = y_m[i]
-        if np.isfinite(a) and np.isfinite(b) and abs(a) < max_along and abs(b) < max_along:
-            x[n] = a
-            y[n] = b
-            n += 1
+        x[n] = a
+        y[n] = b
+        # abs(nan) < max_along is False, so this also drops nan (and inf): no branch.
+        n += 1 if (abs(a) < max_along) & (abs(b) < max_along) else 0
     x = x[:n]
     y = y[:n]
     e = np.empty(0)
@@ -762,7 +845,7 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
             if on_side and abs(dev_pts[i]) < min_depth:
                 buf[n_wall] = u[i]
                 n_wall += 1
-        wall_u = np.sort(buf[:n_wall])
+        wall_u = buf[:n_wall].copy()  # scanned once per run (a sort mispredicts more)
         for t in range(n_prev):
             pts[sel[t]] = False
         n_prev = 0
@@ -817,6 +900,13 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
                             buf[n_core] = abs(dp)
                             n_core += 1
             n_prev = n_pts
+            if n_pts > 0:
+                # A point whose scan-order neighbours both lie outside the run's points is
+                # range noise beside the landmark (2 sigma of 3 cm passes min_depth): it must
+                # not stretch the landmark's edges.
+                n_pts, first, last, i_first, n_core = _drop_isolated(
+                    u, dev_pts, pts, sel, n_pts, run_of_bin, k, r, buf)
+                n_prev = n_pts
             if not _accept_run(u, r_pt, dev_pts, pts, sel, n_pts, n_run_around, first, last,
                                buf, n_core, lb, lp):
                 continue
@@ -827,12 +917,8 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
             c_abs = abs(c_wall)
             # The wall points of this side just before and after the run.
             reach = edge_gap if lb == 1 else 3.0 * edge_gap
-            j0 = np.searchsorted(wall_u, first)  # wall_u[:j0] < first
-            n_before = j0 - np.searchsorted(wall_u, first - edge_gap, side="right")
-            before = wall_u[j0 - 1] if j0 > 0 and wall_u[j0 - 1] > first - reach else -np.inf
-            j1 = np.searchsorted(wall_u, last, side="right")  # wall_u[j1:] > last
-            n_after = np.searchsorted(wall_u, last + reach) - j1
-            after_min = wall_u[j1] if n_after > 0 else np.inf
+            n_before, before, n_after, after_min = _wall_around(wall_u, first, last,
+                                                                edge_gap, reach)
             ahead = first + last > 0.0  # the robot sees it from before (else from beyond)
             if lb == 1:
                 if n_before == 0 or n_after == 0:
@@ -881,6 +967,65 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
             out[n_out, 5] = depth
             n_out += 1
     return out[:n_out], until, bump
+
+
+@njit(cache=True)
+def _wall_around(wall_u, first, last, edge_gap, reach):  # noqa: ANN001, ANN202
+    """The wall points just before ``first`` and just after ``last`` (one branch-free pass).
+
+    Returns ``(n_before, before, n_after, after_min)``: the count within ``edge_gap``
+    before ``first``, the nearest one before it within ``reach`` (else ``-inf``), the count
+    within ``reach`` after ``last`` and the nearest one after it (else ``inf``).
+    """
+    n_before = 0
+    n_after = 0
+    before = -np.inf
+    after_min = np.inf
+    lo_gap = first - edge_gap
+    lo_reach = first - reach
+    hi_reach = last + reach
+    for j in range(wall_u.size):
+        w = wall_u[j]
+        n_before += 1 if (w > lo_gap) & (w < first) else 0
+        before = max(before, w if (w > lo_reach) & (w < first) else -np.inf)
+        inside = (w > last) & (w < hi_reach)
+        n_after += 1 if inside else 0
+        after_min = min(after_min, w if inside else np.inf)
+    return n_before, before, n_after, after_min
+
+
+@njit(cache=True)
+def _drop_isolated(u, dev_pts, pts, sel, n_pts, run_of_bin, k, r, buf):  # noqa: ANN001, ANN202
+    """Unmark the run's points with no scan-order neighbour in the run; recount the rest.
+
+    Returns ``(n_pts, first, last, i_first, n_core)`` over the points kept (``sel`` and
+    ``buf[:n_core]``, the depths of the kept points in the run's own bins, are rewritten).
+    A run of one point keeps it (the acceptance tests reject it).
+    """
+    n = pts.size
+    m = 0
+    keep_first = np.inf
+    keep_last = -np.inf
+    i_first = -1
+    n_core = 0
+    for t in range(n_pts):
+        i = sel[t]
+        if not ((i > 0 and pts[i - 1]) or (i + 1 < n and pts[i + 1]) or n_pts == 1):
+            # Unmarking an isolated point changes no other point's test: it has no
+            # marked neighbour.
+            pts[i] = False
+            continue
+        sel[m] = i
+        m += 1
+        if u[i] < keep_first or (u[i] == keep_first and i < i_first):
+            keep_first = u[i]
+            i_first = i
+        if u[i] > keep_last:
+            keep_last = u[i]
+        if run_of_bin[k[i]] == r:
+            buf[n_core] = abs(dev_pts[i])
+            n_core += 1
+    return m, keep_first, keep_last, i_first, n_core
 
 
 @njit(cache=True)
@@ -1046,29 +1191,112 @@ def obstacles(u, w, keep, left_m, right_m, until_u, op):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True)
-def scan_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want):  # noqa: ANN001, ANN201
-    """One whole ROCO scan in one compiled call: :func:`solve`, landmarks, obstacles.
+def _wrap_half(a):  # noqa: ANN001, ANN202 - numba kernel
+    """An undirected line angle wrapped to (-pi/2, pi/2] (``corridor.wrap_half``)."""
+    r = a - math.pi * np.rint(a / math.pi)
+    if r <= -0.5 * math.pi:
+        r += math.pi
+    elif r > 0.5 * math.pi:
+        r -= math.pi
+    return r
 
-    ``want``: 0 nothing else, 1 landmarks and/or obstacles (``lp[L_WANT]`` says whether
-    landmark records are kept). Returns ``(status, value, theta, slope, width, c_left,
-    c_right, u_min, u_max, landmark records, obstacle rows)``: only scalars and two small
-    arrays cross back into Python.
+
+@njit(cache=True)
+def features_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want):  # noqa: ANN001, ANN201
+    """One whole ROCO scan in one compiled call, packed into one float64 vector.
+
+    :func:`solve`, the orientation checks (``P_MAX_JUMP`` from a seeded ``theta0``, else
+    ``P_MAX_ORIENT``), the corridor figures in the robot frame, then (``want`` > 0)
+    :func:`landmarks` and :func:`obstacles` turned into the robot frame. The vector holds
+    the header ``H_*`` (``H_STATUS`` 0 = a corridor, else a key of :data:`REASONS`;
+    ``H_VALUE`` fills its number), then ``H_N_LANDMARKS`` rows of ``LM_COLS`` (kind, x, y,
+    extent, side 0/1/2 = none/left/right, depth) and ``H_N_OBSTACLES`` rows of ``OB_COLS``
+    (x, y, extent, class 0/1/2 = person/robot/unknown, alternate orientation, zone 0/1/2 =
+    free/warning/protection). One array crosses back into Python, read with one ``tolist``.
     """
     (status, value, theta, slope, width, c_left, c_right, kmin, kmax, u, v, k, left, right,
      ub_left, ub_right) = solve(x_m, y_m, theta0, seeded, prm, lp)
-    records = np.empty((0, 6))
-    rows = np.empty((0, 7))
     if status != 0:
-        return status, value, theta, slope, width, c_left, c_right, 0.0, 0.0, records, rows
+        out = np.zeros(N_HEAD)
+        out[H_STATUS] = status
+        out[H_VALUE] = value
+        return out
+    wall = _wrap_half(theta + math.atan(slope))
+    if seeded:
+        jump = abs(_wrap_half(wall - theta0))
+        if jump > prm[P_MAX_JUMP]:
+            out = np.zeros(N_HEAD)
+            out[H_STATUS] = S_JUMP
+            out[H_VALUE] = math.degrees(jump)
+            return out
+    elif abs(wall) > prm[P_MAX_ORIENT]:
+        out = np.zeros(N_HEAD)
+        out[H_STATUS] = S_ORIENT
+        out[H_VALUE] = math.degrees(wall)
+        return out
     u_max = max(ub_left[kmax], ub_right[kmax])
     u_min = min(ub_left[kmin], ub_right[kmin])
+    records = np.empty((0, 6))
+    rows = np.empty((0, 7))
     if want > 0:
         records, until, bump = landmarks(u, v, k, left, right, ub_left, ub_right, slope,
                                          c_left, c_right, lp)
         if op[5] > 0.0:
-            w = v - slope * u
-            rows = obstacles(u, w, ~bump, c_left, c_right, until - 0.15, op)
-    return status, value, theta, slope, width, c_left, c_right, u_min, u_max, records, rows
+            w = np.empty(u.size)
+            keep = np.empty(u.size, dtype=np.bool_)
+            for i in range(u.size):
+                w[i] = v[i] - slope * u[i]
+                keep[i] = not bump[i]
+            rows = obstacles(u, w, keep, c_left, c_right, until - 0.15, op)
+    n_lm = records.shape[0]
+    n_ob = rows.shape[0]
+    out = np.empty(N_HEAD + LM_COLS * n_lm + OB_COLS * n_ob)
+    c = math.cos(theta)
+    s = math.sin(theta)
+    cos_d = 1.0 / math.sqrt(1.0 + slope * slope)
+    # The navigation point lies at y_max, in the frame of this pass (walls v = slope*u + c).
+    centre_v = slope * u_max + 0.5 * (c_left + c_right)
+    if prm[P_KEEP_LEFT] > 0.0:
+        keep_v = slope * u_max + c_left - prm[P_KEEP_DIST] / cos_d
+    else:
+        keep_v = slope * u_max + c_right + prm[P_KEEP_DIST] / cos_d
+    out[H_STATUS] = 0.0
+    out[H_VALUE] = 0.0
+    out[H_WIDTH] = width
+    out[H_WALL] = wall
+    out[H_NAV] = math.atan2(u_max * s + centre_v * c, u_max * c - centre_v * s)
+    out[H_QUALITY] = u_max - u_min
+    out[H_KEEP_X] = u_max * c - keep_v * s
+    out[H_KEEP_Y] = u_max * s + keep_v * c
+    out[H_RIGHT] = -c_right * cos_d
+    out[H_LEFT] = c_left * cos_d
+    out[H_N_LANDMARKS] = n_lm
+    out[H_N_OBSTACLES] = n_ob
+    j = N_HEAD
+    for r in range(n_lm):
+        lu = records[r, 1]
+        lv = records[r, 2]
+        out[j] = records[r, 0]
+        out[j + 1] = lu * c - lv * s
+        out[j + 2] = lu * s + lv * c
+        out[j + 3] = records[r, 3]
+        out[j + 4] = records[r, 4]
+        out[j + 5] = records[r, 5]
+        j += LM_COLS
+    for r in range(n_ob):
+        cu = rows[r, 0]
+        cv = rows[r, 1]
+        tu = rows[r, 4]
+        tv = rows[r, 5]
+        near = rows[r, 6]
+        out[j] = cu * c - cv * s
+        out[j + 1] = cu * s + cv * c
+        out[j + 2] = rows[r, 2]
+        out[j + 3] = rows[r, 3]
+        out[j + 4] = math.atan2(tu * s + tv * c, tu * c - tv * s)
+        out[j + 5] = 2.0 if near <= op[6] else (1.0 if near <= op[7] else 0.0)
+        j += OB_COLS
+    return out
 
 
 def warm_up() -> None:

@@ -1,9 +1,11 @@
 """ROCO's landmarks and obstacles: from the records of the compiled kernels to objects.
 
-:func:`plugins.features.roco_jit.scan_kernel` finds them on the final pass (``u`` along,
-``v`` across, walls at ``v = slope * u + c``) and returns plain records; this module turns
-them into robot-frame :class:`~executive.datatypes.Landmark` and
-:class:`~executive.datatypes.Obstacle` objects. What the kernels detect:
+:func:`plugins.features.roco_jit.features_kernel` finds them on the final pass (``u``
+along, ``v`` across, walls at ``v = slope * u + c``), turns them into the robot frame and
+packs them as rows of one flat vector; this module builds the
+:class:`~executive.datatypes.Landmark` and :class:`~executive.datatypes.Obstacle` objects
+from the rows (read once with ``tolist``: plain floats, no per-row numpy). What the kernels
+detect:
 
 - Runs of list entries behind a wall are recesses (door frames, niches, branches), in front
   of it bumps (protrusions, fire extinguishers); their edges are refined at point level.
@@ -15,11 +17,6 @@ them into robot-frame :class:`~executive.datatypes.Landmark` and
 
 from __future__ import annotations
 
-import math
-from typing import TYPE_CHECKING
-
-import numpy as np
-
 from executive.datatypes import Landmark, LandmarkType, Obstacle, ObstacleClass, ZoneState
 from plugins.features.roco_jit import (
     K_BRANCH,
@@ -28,50 +25,39 @@ from plugins.features.roco_jit import (
     K_EXTINGUISHER,
     K_NICHE,
     K_PROTRUSION,
+    LM_COLS,
+    OB_COLS,
 )
 
-if TYPE_CHECKING:
-    from plugins.features.corridor import ObstacleRules
-
-_KINDS = {
-    K_END: LandmarkType.END_OF_CORRIDOR,
-    K_DOOR: LandmarkType.DOOR,
-    K_NICHE: LandmarkType.NICHE,
-    K_BRANCH: LandmarkType.BRANCH,
-    K_PROTRUSION: LandmarkType.PROTRUSION,
-    K_EXTINGUISHER: LandmarkType.FIRE_EXTINGUISHER,
-}
+_KINDS: tuple[LandmarkType, ...] = tuple(
+    kind for _, kind in sorted({
+        K_END: LandmarkType.END_OF_CORRIDOR,
+        K_DOOR: LandmarkType.DOOR,
+        K_NICHE: LandmarkType.NICHE,
+        K_BRANCH: LandmarkType.BRANCH,
+        K_PROTRUSION: LandmarkType.PROTRUSION,
+        K_EXTINGUISHER: LandmarkType.FIRE_EXTINGUISHER,
+    }.items())
+)
 _SIDES = (None, "left", "right")
 _CLASSES = (ObstacleClass.PERSON, ObstacleClass.ROBOT, ObstacleClass.UNKNOWN)
+_ZONES = (ZoneState.FREE, ZoneState.WARNING, ZoneState.PROTECTION)
 
 
-def landmarks_of(records: np.ndarray, theta: float) -> tuple[Landmark, ...]:
-    """Landmarks in the robot frame from the records ``(kind, u, v, extent, side, depth)``."""
-    if not len(records):
-        return ()
-    c, s = math.cos(theta), math.sin(theta)
-    out = []
-    for kind, u, v, extent, side, depth in records.tolist():
-        out.append(Landmark(type=_KINDS[int(kind)], x_m=u * c - v * s, y_m=u * s + v * c,
-                            extent_m=extent, side=_SIDES[int(side)], depth_m=depth))
-    return tuple(out)
+def landmarks_from(vals: list[float], start: int, count: int) -> tuple[Landmark, ...]:
+    """``count`` landmarks from the rows ``(kind, x, y, extent, side, depth)`` at ``start``."""
+    return tuple(
+        Landmark(type=_KINDS[int(vals[j])], x_m=vals[j + 1], y_m=vals[j + 2],
+                 extent_m=vals[j + 3], side=_SIDES[int(vals[j + 4])], depth_m=vals[j + 5])
+        for j in range(start, start + LM_COLS * count, LM_COLS)
+    )
 
 
-def obstacles_of(rows: np.ndarray, theta: float, rules: ObstacleRules) -> tuple[Obstacle, ...]:
-    """Obstacles in the robot frame from the rows of :func:`obstacles` (pass frame)."""
-    if not len(rows):
-        return ()
-    c, s = math.cos(theta), math.sin(theta)
-    out = []
-    for cu, cv, extent, cls, tu, tv, near in rows.tolist():
-        zone = (
-            ZoneState.PROTECTION if near <= rules.protection_m
-            else ZoneState.WARNING if near <= rules.warning_m
-            else ZoneState.FREE
-        )
-        out.append(Obstacle(
-            x_m=cu * c - cv * s, y_m=cu * s + cv * c, extent_m=extent, cls=_CLASSES[int(cls)],
-            alternate_orientation_rad=math.atan2(tu * s + tv * c, tu * c - tv * s),
-            implied_zone=zone,
-        ))
-    return tuple(out)
+def obstacles_from(vals: list[float], start: int, count: int) -> tuple[Obstacle, ...]:
+    """``count`` obstacles from the rows ``(x, y, extent, class, alternate, zone)``."""
+    return tuple(
+        Obstacle(x_m=vals[j], y_m=vals[j + 1], extent_m=vals[j + 2],
+                 cls=_CLASSES[int(vals[j + 3])], alternate_orientation_rad=vals[j + 4],
+                 implied_zone=_ZONES[int(vals[j + 5])])
+        for j in range(start, start + OB_COLS * count, OB_COLS)
+    )

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from executive.datatypes import Features, LandmarkType, ObstacleClass, Pose
+from executive.datatypes import Features, LandmarkType, ObstacleClass, Pose, ZoneState
 from executive.errors import ConfigError
 from executive.pluginmanager import make_catalog
 from plugins.features.roco import RocoExtractor, RocoOptions
@@ -294,3 +294,72 @@ def test_kernels_warm_up_and_agree_with_a_fresh_extractor():
     scan = scan_of(corridor_segments(2.0), Pose(0.0, 0.0, 0.2), noise_std_m=0.01)
     a, b = RocoExtractor().extract(scan), RocoExtractor().extract(scan)
     assert a == b
+
+
+def _wall_points(*parts: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Robot-frame points along x from ``(u0, u1, step, v)`` stretches, in the given order."""
+    us = [np.arange(u0, u1, step) for u0, u1, step, _ in parts]
+    vs = [np.full(u.size, v) for u, (_, _, _, v) in zip(us, parts, strict=True)]
+    return np.concatenate(us), np.concatenate(vs)
+
+
+def test_walls_seen_one_at_a_time_far_ahead_still_span_the_corridor():
+    # A 2 m corridor: beside the robot a door recess (left) and a protrusion (right) take
+    # the bins where both lists are filled; beyond, the protrusion's shadow and grazing
+    # angles leave one wall per bin (left and right points 0.25 m apart, never in one bin).
+    xr, yr = _wall_points((0.0, 1.2, 0.03, -0.67), (1.2, 1.8, 0.03, -0.42),
+                          (3.05, 8.1, 0.5, -0.67))
+    xl, yl = _wall_points((0.0, 0.4, 0.03, 1.33), (0.4, 1.4, 0.03, 1.45),
+                          (1.4, 3.0, 0.03, 1.33), (3.25, 8.3, 0.5, 1.33))
+    scan = points_scan(np.concatenate([xr, xl[::-1]]), np.concatenate([yr, yl[::-1]]))
+    f = RocoExtractor().extract(scan)
+    assert f.corridor, f.reason  # was "y-span 0.30 m too short"
+    assert f.width_m == pytest.approx(2.0, abs=0.01)
+    assert f.quality_m > 7.0
+    assert abs(f.wall_orientation_rad) < math.radians(0.1)
+    found = {(lm.type, lm.side): lm.x_m for lm in f.landmarks}
+    assert found[(LandmarkType.DOOR, "left")] == pytest.approx(0.9, abs=0.1)
+    assert found[(LandmarkType.PROTRUSION, "right")] == pytest.approx(1.5, abs=0.1)
+    # Without the fit (the paper's core) the span stays what the paired bins give.
+    assert not RocoExtractor(options=RocoOptions.core()).extract(scan).corridor
+
+
+@pytest.mark.parametrize("noise_u", [0.3, 0.4, 0.95])
+def test_a_noise_point_beside_an_extinguisher_does_not_stretch_it(noise_u):
+    # A 0.25 m x 0.12 m extinguisher on the left wall at x 0.5-0.75 (its shadow on the wall
+    # ends at 0.85); one wall point 7 cm off the wall nearby (2 sigma of 3 cm range noise).
+    xr, yr = _wall_points((-0.5, 8.0, 0.03, -1.0))
+    xl, yl = _wall_points((-0.5, 0.5, 0.03, 1.0), (0.5, 0.76, 0.02, 0.88),
+                          (0.86, 8.0, 0.03, 1.0))
+    yl[np.argmin(np.abs(xl - noise_u))] = 0.93
+    scan = points_scan(np.concatenate([xr, xl[::-1]]), np.concatenate([yr, yl[::-1]]))
+    f = RocoExtractor().extract(scan)
+    assert f.corridor, f.reason
+    (lm,) = f.landmarks
+    assert lm.type is LandmarkType.FIRE_EXTINGUISHER  # was a 0.45 m protrusion
+    assert lm.side == "left"
+    assert lm.x_m == pytest.approx(0.625, abs=0.02)
+    assert lm.extent_m == pytest.approx(0.25, abs=0.02)
+
+
+def test_a_jump_from_the_previous_orientation_is_no_corridor_with_its_size():
+    scan = scan_of(corridor_segments(2.0), Pose(0.0, 0.0, 0.0), noise_std_m=0.01)
+    extractor = RocoExtractor(max_jump_rad=math.radians(5.0))
+    prev = extractor.extract(scan_of(corridor_segments(2.0), Pose(0.0, 0.0, 0.15)))
+    assert prev.corridor
+    f = extractor.extract(scan, previous=prev)
+    assert not f.corridor
+    assert f.reason == "orientation jumped 9 deg from the previous scan (junction or room)"
+    assert extractor.extract(scan, previous=extractor.extract(scan)).corridor
+
+
+@pytest.mark.parametrize(("distance", "zone"), [
+    (0.45, ZoneState.PROTECTION), (1.2, ZoneState.WARNING), (4.0, ZoneState.FREE),
+])
+def test_an_obstacle_implies_the_zone_of_its_distance(distance, zone):
+    person = Circle(distance + 0.2, 0.0, 0.2)  # nearest point ``distance`` ahead
+    f = RocoExtractor().extract(scan_of(corridor_segments(2.5), Pose(), dynamic=(person,)))
+    assert f.corridor, f.reason
+    (ob,) = f.obstacles
+    assert ob.implied_zone is zone
+    assert ob.cls is ObstacleClass.PERSON
