@@ -21,6 +21,14 @@ Figures (``ariadne bench planners --json``):
   ``sr_np_vs_ortools_travel_ratio`` is the non-preemptive variant's ratio;
   ``ortools_unassigned`` counts the jobs OR-Tools dropped (those instances are left out
   of the travel ratios). The per-instance table goes to stderr.
+- ``sr_vs_ortools_travel_ratio_heldout``: the same summed ratio on ``HELDOUT`` (ten
+  instances of 20-200 jobs from seeds the schedulers were never tuned on), with
+  ``sr_vs_ortools_compute_ratio_heldout``; ``sr_vs_ortools_travel_ratio_worst`` is the
+  largest single-instance ratio over both sets; ``ortools_limit_s`` the OR-Tools time
+  limit per instance; ``sr_lateness_s`` / ``ortools_lateness_s`` and
+  ``sr_within_windows`` / ``ortools_within_windows`` sum over both sets;
+  ``sr_vs_ortools_compute_cpu_ratio`` compares process CPU time (the wall-clock ratio
+  grows when other work shares the machine: OR-Tools always runs to its limit).
 """
 
 from __future__ import annotations
@@ -41,7 +49,12 @@ from plugins.planners.lilim import generate_jobs
 from plugins.planners.shortest_remain import ShortestRemainScheduler
 
 ORTOOLS_LIMIT_S = 10.0
+"""OR-Tools' time limit per instance (it runs to it: guided local search)."""
 SIZES = (20, 50, 100, 200)
+"""The benchmark instances: robobench jobs with seed 100 + size, 3 robots."""
+HELDOUT = tuple(zip((20, 30, 50, 80, 100, 120, 150, 200, 40, 60), range(9001, 9011),
+                    strict=True))
+"""Held-out instances ``(jobs, seed)``: never used to tune shortest-remain."""
 _ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
 
 
@@ -133,46 +146,90 @@ class PlannersBenchmark(Benchmark):
             return {}
         limit = 1.0 if quick else ORTOOLS_LIMIT_S
         sizes = (20, 50) if quick else SIZES
-        rows = []
-        totals = {"sr_travel": 0.0, "or_travel": 0.0, "sr_compute": 0.0, "or_compute": 0.0,
-                  "srn_travel": 0.0}
-        for n in sizes:
-            jobs = generate_jobs(context.building, count=n, seed=100 + n)
-            problem = context.problem(jobs, default_robots(3))
-            sr = ShortestRemainScheduler(preemptive=True).solve(problem)
-            srn = ShortestRemainScheduler().solve(problem)
-            ort = OrToolsScheduler(time_limit_s=limit).solve(problem)
-            rows.append((n, sr, srn, ort))
-            totals["sr_compute"] += sr.compute_s
-            totals["or_compute"] += ort.compute_s
-            if not ort.unassigned:  # travel compares only where OR-Tools served every job
-                totals["sr_travel"] += sr.travel_s
-                totals["srn_travel"] += srn.travel_s
-                totals["or_travel"] += ort.travel_s
-        lines = ["planners: shortest-remain (SR multi-item/preemptive; SRn non-preemptive) vs "
-                 "OR-Tools "
-                 f"(hard windows, {limit:g} s limit), robobench, 3 robots",
-                 f"{'jobs':>5} | {'in windows SR/SRn/OR':>21} | {'lateness s SR/SRn/OR':>22} | "
-                 f"{'travel s SR/SRn/OR':>22} | {'unassigned SR/OR':>16} | "
-                 f"{'compute s SR/OR':>18}"]
-        for n, sr, srn, ort in rows:
-            lines.append(
-                f"{n:>5} | {sr.within_windows:>6}/{srn.within_windows:>6}/{ort.within_windows:>6}"
-                f"  | {sr.lateness_s:>7.0f}/{srn.lateness_s:>6.0f}/{ort.lateness_s:>7.0f} | "
-                f"{sr.travel_s:>7.0f}/{srn.travel_s:>6.0f}/{ort.travel_s:>7.0f} | "
-                f"{len(sr.unassigned):>7}/{len(ort.unassigned):>8} | "
-                f"{sr.compute_s:>8.4f}/{ort.compute_s:>8.2f}")
-        print("\n".join(lines), file=sys.stderr)
+        heldout = HELDOUT[:2] if quick else HELDOUT
+        main = self._runs(context, [(n, 100 + n) for n in sizes], limit, OrToolsScheduler)
+        held = self._runs(context, list(heldout), limit, OrToolsScheduler)
+        self._table("benchmark instances", main, limit)
+        self._table("held-out instances", held, limit)
+        main_t, held_t = _totals(main), _totals(held)
+        both = main + held
+        served = [r for r in both if not r[4].unassigned]
         out = {
-            "sr_vs_ortools_travel_ratio": round(totals["sr_travel"] / totals["or_travel"], 4)
-            if totals["or_travel"] else float("nan"),
-            "sr_np_vs_ortools_travel_ratio": round(totals["srn_travel"] / totals["or_travel"], 4)
-            if totals["or_travel"] else float("nan"),
-            "sr_vs_ortools_compute_ratio": round(totals["sr_compute"] / totals["or_compute"], 6)
-            if totals["or_compute"] else float("nan"),
-            "ortools_unassigned": float(sum(len(r[3].unassigned) for r in rows)),
+            "sr_vs_ortools_travel_ratio": _ratio(main_t["sr_travel"], main_t["or_travel"]),
+            "sr_np_vs_ortools_travel_ratio": _ratio(main_t["srn_travel"], main_t["or_travel"]),
+            "sr_vs_ortools_compute_ratio": _ratio(main_t["sr_compute"], main_t["or_compute"],
+                                                  6),
+            "ortools_unassigned": float(sum(len(r[4].unassigned) for r in main)),
+            "sr_vs_ortools_travel_ratio_heldout": _ratio(held_t["sr_travel"],
+                                                         held_t["or_travel"]),
+            "sr_vs_ortools_compute_ratio_heldout": _ratio(held_t["sr_compute"],
+                                                          held_t["or_compute"], 6),
+            "sr_vs_ortools_travel_ratio_worst": round(max(
+                (r[2].travel_s / r[4].travel_s for r in served if r[4].travel_s > 0),
+                default=float("nan")), 4),
+            "sr_vs_ortools_compute_cpu_ratio": _ratio(
+                sum(r[5] for r in both), sum(r[6] for r in both), 6),
+            "ortools_unassigned_heldout": float(sum(len(r[4].unassigned) for r in held)),
+            "ortools_limit_s": limit,
+            "sr_lateness_s": round(sum(r[2].lateness_s for r in both), 1),
+            "ortools_lateness_s": round(sum(r[4].lateness_s for r in both), 1),
+            "sr_within_windows": float(sum(r[2].within_windows for r in both)),
+            "ortools_within_windows": float(sum(r[4].within_windows for r in both)),
+            "comparison_jobs": float(sum(r[0] for r in both)),
         }
         return out
+
+    def _runs(self, context: PlanningContext, cases: list[tuple[int, int]], limit: float,
+              ortools: Any) -> list[tuple[Any, ...]]:
+        """Shortest-remain (both variants) and OR-Tools on each ``(jobs, seed)`` case."""
+        rows = []
+        for n, seed in cases:
+            jobs = generate_jobs(context.building, count=n, seed=seed)
+            problem = context.problem(jobs, default_robots(3))
+            cpu0 = time.process_time()
+            sr = ShortestRemainScheduler(preemptive=True).solve(problem)
+            sr_cpu = time.process_time() - cpu0
+            srn = ShortestRemainScheduler().solve(problem)
+            cpu0 = time.process_time()
+            ort = ortools(time_limit_s=limit).solve(problem)
+            or_cpu = time.process_time() - cpu0
+            rows.append((n, seed, sr, srn, ort, sr_cpu, or_cpu))
+        return rows
+
+    def _table(self, title: str, rows: list[tuple[Any, ...]], limit: float) -> None:
+        lines = [f"planners: {title}: shortest-remain (SR multi-item/preemptive with local "
+                 f"search; SRn non-preemptive) vs OR-Tools (hard windows, {limit:g} s time "
+                 f"limit per instance, same travel table), robobench, 3 robots",
+                 f"{'jobs':>5} {'seed':>5} | {'in windows SR/SRn/OR':>21} | "
+                 f"{'lateness s SR/SRn/OR':>22} | {'travel s SR/SRn/OR':>22} | "
+                 f"{'SR/OR':>5} | {'unassigned SR/OR':>16} | {'compute s SR/OR':>18}"]
+        for n, seed, sr, srn, ort, _, _ in rows:
+            ratio = f"{sr.travel_s / ort.travel_s:5.3f}" if ort.travel_s else "  nan"
+            lines.append(
+                f"{n:>5} {seed:>5} | {sr.within_windows:>6}/{srn.within_windows:>6}/"
+                f"{ort.within_windows:>6}  | {sr.lateness_s:>7.0f}/{srn.lateness_s:>6.0f}/"
+                f"{ort.lateness_s:>7.0f} | {sr.travel_s:>7.0f}/{srn.travel_s:>6.0f}/"
+                f"{ort.travel_s:>7.0f} | {ratio} | {len(sr.unassigned):>7}/"
+                f"{len(ort.unassigned):>8} | {sr.compute_s:>8.4f}/{ort.compute_s:>8.2f}")
+        print("\n".join(lines), file=sys.stderr)
+
+
+def _totals(rows: list[tuple[Any, ...]]) -> dict[str, float]:
+    """Summed travel (where OR-Tools served every job) and compute time of a set of runs."""
+    totals = {"sr_travel": 0.0, "or_travel": 0.0, "sr_compute": 0.0, "or_compute": 0.0,
+              "srn_travel": 0.0}
+    for _, _, sr, srn, ort, _, _ in rows:
+        totals["sr_compute"] += sr.compute_s
+        totals["or_compute"] += ort.compute_s
+        if not ort.unassigned:  # travel compares only where OR-Tools served every job
+            totals["sr_travel"] += sr.travel_s
+            totals["srn_travel"] += srn.travel_s
+            totals["or_travel"] += ort.travel_s
+    return totals
+
+
+def _ratio(a: float, b: float, digits: int = 4) -> float:
+    return round(a / b, digits) if b else float("nan")
 
 
 @hookimpl

@@ -9,8 +9,11 @@ whose windows cannot be met is dropped and reported unassigned) or, with
 in our runs guided local search rarely repairs a late first solution, so hard windows are
 the default); capacity dimensions for ``capacity_kg`` and ``slots`` (``single_item``: one
 item on board at a time). The objective is the total travel time plus the
-lateness penalty. Search: parallel cheapest insertion, then guided local search for
-``time_limit_s`` per call.
+lateness penalty. Search: ``first_solution`` (a ``FirstSolutionStrategy`` name, default
+parallel cheapest insertion), then guided local search for ``time_limit_s`` per call. The
+travel, time, payload and slot figures go to the solver as matrices and vectors, not
+Python callbacks, so the search runs inside the solver (with callbacks, 200 jobs did not
+even get a complete first solution within 10 s).
 
 Battery, charging and faults are *not* modelled here (shortest-remain handles them);
 planned ``unavailable`` periods are not either. A job the solver cannot insert at all is
@@ -69,12 +72,14 @@ class OrToolsScheduler(JobScheduler):
         explain: bool = False,
         single_item: bool = False,
         soft_windows: bool = False,
+        first_solution: str = "PARALLEL_CHEAPEST_INSERTION",
     ) -> None:
         self.time_limit_s = time_limit_s
         self.lateness_weight = lateness_weight
         self.explain = explain
         self.single_item = single_item
         self.soft_windows = soft_windows
+        self.first_solution = first_solution
 
     def schedule(
         self, jobs: Sequence[Job], robots: Sequence[RobotSpec], *, context: Any
@@ -108,15 +113,12 @@ class OrToolsScheduler(JobScheduler):
         manager = pywrapcp.RoutingIndexManager(nodes, R, list(range(R)), list(range(R, 2 * R)))
         routing = pywrapcp.RoutingModel(manager)
 
-        def arc(i: int, j: int) -> int:
-            return matrix[manager.IndexToNode(i)][manager.IndexToNode(j)]
-
-        def transit(i: int, j: int) -> int:
-            a, b = manager.IndexToNode(i), manager.IndexToNode(j)
-            return matrix[a][b] + (service if is_job[a] else 0)
-
-        arc_cb = routing.RegisterTransitCallback(arc)
-        time_cb = routing.RegisterTransitCallback(transit)
+        # Matrices and vectors (not Python callbacks) keep every evaluation inside the
+        # solver: several times more local search in the same time limit.
+        timing = [[m + (service if is_job[a] else 0) for m in row]
+                  for a, row in enumerate(matrix)]
+        arc_cb = routing.RegisterTransitMatrix(matrix)
+        time_cb = routing.RegisterTransitMatrix(timing)
         routing.SetArcCostEvaluatorOfAllVehicles(arc_cb)
         windows = [w for j in problem.jobs for w in (j.pickup_window_s, j.delivery_window_s)]
         latest = max([r.available_from_s for r in problem.robots]
@@ -145,10 +147,10 @@ class OrToolsScheduler(JobScheduler):
             g = int(round(job.payload_kg * 1000))
             grams[2 * R + 2 * i], grams[2 * R + 2 * i + 1] = g, -g
             count[2 * R + 2 * i], count[2 * R + 2 * i + 1] = 1, -1
-        load_cb = routing.RegisterUnaryTransitCallback(lambda i: grams[manager.IndexToNode(i)])
+        load_cb = routing.RegisterUnaryTransitVector(grams)
         routing.AddDimensionWithVehicleCapacity(
             load_cb, 0, [int(round(r.capacity_kg * 1000)) for r in problem.robots], True, "kg")
-        slot_cb = routing.RegisterUnaryTransitCallback(lambda i: count[manager.IndexToNode(i)])
+        slot_cb = routing.RegisterUnaryTransitVector(count)
         routing.AddDimensionWithVehicleCapacity(
             slot_cb, 0, [1 if self.single_item else max(1, min(r.slots, n or 1))
                          for r in problem.robots], True, "slots")
@@ -163,7 +165,8 @@ class OrToolsScheduler(JobScheduler):
         for r in range(R):
             routing.AddVariableMinimizedByFinalizer(tdim.CumulVar(routing.End(r)))
         params = pywrapcp.DefaultRoutingSearchParameters()
-        params.first_solution_strategy = enums.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
+        params.first_solution_strategy = getattr(enums.FirstSolutionStrategy,
+                                                 self.first_solution)
         params.local_search_metaheuristic = enums.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
         params.time_limit.FromMilliseconds(max(1, int(self.time_limit_s * 1000)))
         solution = routing.SolveWithParameters(params) if n else None

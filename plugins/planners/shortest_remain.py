@@ -21,6 +21,16 @@ decision costs O(log n) heap work, so the whole schedule is O(n log n).
   first); meanwhile jobs gather and are then served in one tour. Per decision: a few
   vector operations over the places (a building constant) and O(log n) heap work.
 
+*Local search* (``local_search``; on by default for the multi-item variant, off for the
+non-preemptive one the fleet dispatches with): after the greedy pass, pickup-delivery pairs
+are relocated between and within the robots' stop lists, then rounds of ruin and recreate
+(a few related jobs out, each back where it adds the least travel) and relocation again
+(:mod:`plugins.planners.sr_local_search`), keeping every window, slot, payload and battery
+forecast and never making a stop later than the greedy pass had it. The work is bounded by
+a step budget linear in n (``SEARCH_BASE_STEPS`` + ``SEARCH_STEPS_PER_JOB`` per job, or
+``search_steps``) and a seeded generator: deterministic, independent of the machine.
+Robots with charging, hand-over or unavailable stops keep their greedy plan.
+
 The run disables the cyclic garbage collector (it allocates two stops per job and no
 cycles; collections of the growing heap made the 100k run super-linear).
 
@@ -59,9 +69,14 @@ from executive.jobs import (
     format_time,
     schedule_from_stops,
 )
+from plugins.planners.sr_local_search import PairRelocation, SearchResult, SearchRoute
 
 log = structlog.get_logger()
 INF = math.inf
+SEARCH_BASE_STEPS = 40_000
+"""Local-search steps every run may spend (small batches get a thorough search)."""
+SEARCH_STEPS_PER_JOB = 8
+"""Local-search steps per job on top (keeps large runs linear)."""
 
 
 @dataclass
@@ -86,6 +101,11 @@ class ShortestRemainScheduler(JobScheduler):
     ``margin_s``, ``batch_weight`` and ``max_wait_s`` tune the multi-item (preemptive)
     variant: the safety margin before a job's latest start, the weight of the travel a
     pickup's delivery adds, and the longest wait for a pickup window while carrying.
+    ``local_search`` (``None``: as ``preemptive``) runs the bounded local search after the
+    greedy pass: ``search_steps`` overrides its step budget (:meth:`search_budget`),
+    ``search_reach_s`` is how long before a pickup window its insertion positions start,
+    ``search_rounds`` (per job, at least ``search_min_rounds``) and ``search_ruin`` the
+    ruin-and-recreate rounds and the jobs each takes out.
     """
 
     name: ClassVar[str] = "shortest-remain"
@@ -103,6 +123,12 @@ class ShortestRemainScheduler(JobScheduler):
         margin_s: float = 600.0,
         batch_weight: float = 0.5,
         max_wait_s: float = 120.0,
+        local_search: bool | None = None,
+        search_steps: int | None = None,
+        search_reach_s: float = 3600.0,
+        search_rounds: float = 0.5,
+        search_min_rounds: int = 60,
+        search_ruin: int = 6,
     ) -> None:
         self.preemptive = preemptive
         self.explain = explain
@@ -114,6 +140,19 @@ class ShortestRemainScheduler(JobScheduler):
         self.margin_s = margin_s
         self.batch_weight = batch_weight
         self.max_wait_s = max_wait_s
+        self.local_search = preemptive if local_search is None else local_search
+        self.search_steps = search_steps
+        self.search_reach_s = search_reach_s
+        self.search_rounds = search_rounds
+        self.search_min_rounds = search_min_rounds
+        self.search_ruin = search_ruin
+
+    def search_budget(self, jobs: int) -> int:
+        """Steps the local search may spend on ``jobs`` jobs: ``search_steps`` if given,
+        else ``SEARCH_BASE_STEPS + SEARCH_STEPS_PER_JOB * jobs`` (linear in n)."""
+        if self.search_steps is not None:
+            return self.search_steps
+        return SEARCH_BASE_STEPS + SEARCH_STEPS_PER_JOB * jobs
 
     # ------------------------------------------------------------------ API
 
@@ -155,6 +194,8 @@ class ShortestRemainScheduler(JobScheduler):
         try:
             run = _Run(self, problem)
             run.execute()
+            if self.local_search and run.n:
+                run.improve(self.search_budget(run.n))
         finally:
             if collecting:
                 gc.enable()
@@ -727,6 +768,98 @@ class _Run:
         log.info("robot_charging", layer="IV", robot=robot.spec.name, until_s=round(t + charge))
         robot.battery = 1.0
         robot.t = t + charge
+
+    # ------------------------------------------------------------------ local search
+
+    def improve(self, budget: int) -> SearchResult | None:
+        """Relocate pickup-delivery pairs between and within the robots' stop lists
+        (:mod:`plugins.planners.sr_local_search`) within ``budget`` steps.
+
+        Robots with planned or faulty periods, charging or hand-over stops keep their
+        greedy plan (their stops are tied to those events); the others exchange jobs.
+        Routes that change are re-timed as early as the windows allow.
+        """
+        handed = {s.job for r in self.robots for s in r.stops if s.kind == "handover"}
+        index = {job_id: j for j, job_id in enumerate(self.ids)}
+        free: list[_Robot] = []
+        for robot in self.robots:
+            if robot.dead or robot.onboard or robot.spec.unavailable or robot.spec.faults:
+                continue
+            if any(s.kind not in ("pickup", "delivery") or s.job in handed
+                   for s in robot.stops):
+                continue
+            free.append(robot)
+        if not free:
+            return None
+        n = self.n
+        place = [0] * (2 * n)
+        place[0::2] = self.pick.tolist()
+        place[1::2] = self.del_l
+        opens = [0.0] * (2 * n)
+        opens[0::2] = self.pw0.tolist()
+        opens[1::2] = self.dw0_l
+        closes = [0.0] * (2 * n)
+        closes[0::2] = self.pw1.tolist()
+        closes[1::2] = self.dw1_l
+        deadline = closes[:]
+        kg = [0.0] * (2 * n)
+        kg[0::2] = self.pay_l
+        kg[1::2] = self.pay_l
+        routes: list[SearchRoute] = []
+        jobs: list[int] = []
+        for robot in free:
+            nodes = []
+            for stop in robot.stops:
+                j = index[stop.job]
+                node = 2 * j + (stop.kind == "delivery")
+                nodes.append(node)
+                deadline[node] = max(deadline[node], stop.arrive_s)  # never later than now
+                if stop.kind == "pickup":
+                    jobs.append(j)
+            spec = robot.spec
+            routes.append(SearchRoute(
+                nodes=nodes, start_place=int(self.problem.robot_start[robot.index]),
+                start_s=spec.available_from_s, capacity_kg=spec.capacity_kg,
+                slots=spec.slots if self.multi else 1, battery=spec.battery,
+                reserve=spec.reserve, drain_per_s=spec.drain_per_s))
+        search = PairRelocation(
+            travel_s=self.T, service_s=self.s, place=place, opens=opens, closes=deadline,
+            kg=kg, routes=routes, reach_s=self.sr.search_reach_s,
+            to_charger_s=self.to_charger_l if self.charger >= 0 else None)
+        jobs.sort(key=lambda j: (self.pw0_l[j], j))
+        rounds = max(self.sr.search_min_rounds, int(self.sr.search_rounds * len(jobs)))
+        result = search.improve(budget=budget, rounds=rounds, size=self.sr.search_ruin,
+                                jobs=jobs)
+        s = self.s
+        pickup_at: dict[int, float] = {}
+        for r in result.touched:
+            robot, route = free[r], routes[r]
+            stops = []
+            for node, arrive in zip(route.nodes, route.arr, strict=True):
+                j, kind = divmod(node, 2)
+                q = place[node]
+                stops.append(Stop("delivery" if kind else "pickup", self.ids[j],
+                                  self.labels[q], arrive, arrive + s,
+                                  max(0.0, arrive - closes[node])))
+                if kind:
+                    self.holders[j] = [[robot.spec.name, pickup_at[j], arrive],
+                                       [self.labels[q], arrive, None]]
+                else:
+                    pickup_at[j] = arrive
+            robot.stops = stops
+            legs = [int(self.problem.robot_start[robot.index])] + [place[k] for k in route.nodes]
+            robot.travel_s = float(self.T[legs[:-1], legs[1:]].sum())
+        for j, (a, b) in result.moved.items():
+            entry = self.explanations.get(self.ids[j])
+            if entry is not None:
+                entry["local_search"] = {"from": free[a].spec.name, "to": free[b].spec.name}
+                entry["why"] = (entry.get("why", "") + f"; local search then moved it from "
+                                f"{free[a].spec.name} to {free[b].spec.name} (less travel "
+                                f"overall)").lstrip("; ")
+                entry["robot"] = free[b].spec.name
+        log.info("local_search_done", layer="IV", moves=result.moves, moved=len(result.moved),
+                 saved_s=round(result.saved_s, 1), steps=result.steps, passes=result.passes)
+        return result
 
     # ------------------------------------------------------------------ explain
 
