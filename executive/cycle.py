@@ -195,6 +195,10 @@ class Executive:
                                                      namespace=namespace)
         for key in BLACKBOARD_KEYS:
             self.blackboard.register_key(key, access=Access.WRITE)
+        #: The absolute blackboard key of each of :data:`BLACKBOARD_KEYS`.
+        self._storage_keys = {
+            key: py_trees.blackboard.Blackboard.absolute_name(self.blackboard.namespace, key)
+            for key in BLACKBOARD_KEYS}
         self.blackboard.set("context", context, overwrite=True)
         self.blackboard.set("command", MotionCommand(0.0, 0.0), overwrite=True)
         self.blackboard.set("tree_status", str(Status.INVALID.value), overwrite=True)
@@ -209,6 +213,18 @@ class Executive:
         #: How many times the robot backed off (bumps and blocked protection fields).
         self.recoveries = 0
 
+    def _put(self, key: str, value: Any) -> None:
+        """Write one of :data:`BLACKBOARD_KEYS` (registered for writing in ``__init__``).
+
+        Straight into the blackboard's storage: ``Client.set`` re-checks access and
+        remappings on every call, about 3 us, twenty times per cycle. With the activity
+        stream on (a debugging tool), writes go through the client so they are recorded.
+        """
+        if py_trees.blackboard.Blackboard.activity_stream is not None:
+            self.blackboard.set(key, value, overwrite=True)
+        else:
+            py_trees.blackboard.Blackboard.storage[self._storage_keys[key]] = value
+
     @property
     def status(self) -> Status:
         """The mission tree's status after the latest tick."""
@@ -216,9 +232,9 @@ class Executive:
 
     def step(self, scans: Sequence[Scan], now_s: float) -> MotionCommand:
         """Run one cycle on this cycle's scans (one per scanner; may be empty)."""
-        ctx, bb, state = self.context, self.blackboard, self.context.state
-        bb.set("now_s", now_s, overwrite=True)
-        bb.set("scans", tuple(scans), overwrite=True)
+        ctx, state, put = self.context, self.context.state, self._put
+        put("now_s", now_s)
+        put("scans", tuple(scans))
         # layer I (the commanded speed switches the speed-dependent zones)
         self.data_layer.speed_mps = self.command.v_mps
         if scans:
@@ -232,9 +248,9 @@ class Executive:
             processed, features = None, self._features
             verdict = self.data_layer.verdict_at(now_s)  # the watchdog: fail safe
         state.verdict, state.features = verdict, features
-        bb.set("processed_scan", processed, overwrite=True)
-        bb.set("zone_verdict", verdict, overwrite=True)
-        bb.set("features", features, overwrite=True)
+        put("processed_scan", processed)
+        put("zone_verdict", verdict)
+        put("features", features)
         # layer III
         correction = PoseCorrection()
         estimate = None
@@ -250,21 +266,21 @@ class Executive:
                 state.lateral_m += correction.d_across_m
         if estimate is not None and not state.lost:
             self._prefer_target()
-        bb.set("pose_correction", correction, overwrite=True)
-        bb.set("localization", estimate, overwrite=True)
-        bb.set("pose", state.pose, overwrite=True)
-        bb.set("corridor", state.corridor, overwrite=True)
-        bb.set("along_m", state.along_m, overwrite=True)
-        bb.set("lateral_m", state.lateral_m, overwrite=True)
-        bb.set("floor", state.floor, overwrite=True)
-        bb.set("battery_fraction", state.battery_fraction, overwrite=True)
-        bb.set("payload", state.payload, overwrite=True)
+        put("pose_correction", correction)
+        put("localization", estimate)
+        put("pose", state.pose)
+        put("corridor", state.corridor)
+        put("along_m", state.along_m)
+        put("lateral_m", state.lateral_m)
+        put("floor", state.floor)
+        put("battery_fraction", state.battery_fraction)
+        put("payload", state.payload)
         # layer IV: the behaviours plan; the advice in force is the target's
-        bb.set("advice", ctx.target.advice, overwrite=True)
+        put("advice", ctx.target.advice)
         # the mission
         self.tree.tick_once()
-        bb.set("tree_status", str(self.tree.status.value), overwrite=True)
-        bb.set("target", ctx.target, overwrite=True)
+        put("tree_status", str(self.tree.status.value))
+        put("target", ctx.target)
         # drive mode follows the zones: stop in protection, resume when free; back off when
         # blocked
         protection = verdict is not None and verdict.state == ZoneState.PROTECTION
@@ -273,8 +289,8 @@ class Executive:
             command = backing
         else:
             command = self._navigate(features, verdict, protection, now_s)
-        bb.set("modes", ctx.machines.states(), overwrite=True)
-        bb.set("command", command, overwrite=True)
+        put("modes", ctx.machines.states())
+        put("command", command)
         self.command = command
         self.cycles += 1
         return command

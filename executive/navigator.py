@@ -1,30 +1,34 @@
 """The fuzzy navigator and the heading PID: features + fuzzy state variables -> (v, omega).
 
 A PID follows ROCO's navigation orientation (the paper: "there is no need to consider the
-distance from the wall"); two zero-order Sugeno rule bases, evaluated with simpful, add the
-keep-right correction (0.5 m from the right wall) and obstacle avoidance by side, and set the
-speed from the obstacle distance, the heading error and the distance to the target; the fuzzy
-state variables (``slow``, ``centre`` with their strengths) then scale the speed and move the
+distance from the wall"); two zero-order Sugeno rule bases add the keep-right correction
+(0.5 m from the right wall) and obstacle avoidance by side, and set the speed from the
+obstacle distance, the heading error and the distance to the target; the fuzzy state
+variables (``slow``, ``centre`` with their strengths) then scale the speed and move the
 keep-right line. The zone verdict caps the result: slow in the warning zone (its speed
 limit), stop in the protection zone. Max speed 0.8 m/s.
 
 Library choice (issue 6: "evaluate scikit-fuzzy and simpful first; an own core only if they
 are too slow for the cycle"), measured with this navigator's full rule base — speed (3 inputs,
-6 rules) + steering (3 inputs, 7 rules), i.e. one navigator cycle — over 2000 random inputs on
-the shared 2-core box (load ~4), per cycle:
+6 rules) + steering (3 inputs, 7 rules), i.e. one navigator cycle — per cycle:
 
 ==============================  ===========  =========================================
 implementation                  median (ms)  note
 ==============================  ===========  =========================================
 scikit-fuzzy 0.5 control API    17 - 20      Mamdani + centroid over a sampled universe
-simpful 2.12 Sugeno             0.31 - 0.34  same results as the own core (< 1e-15)
-own numpy core (removed)        0.14 - 0.16
+simpful 2.12 Sugeno             0.29 - 0.34  the reference (:meth:`SugenoRules.infer_simpful`)
+own evaluator (this module)     0.018        the same floats as simpful (5000 random inputs,
+                                             tests/executive/test_navigator_sugeno.py)
 ==============================  ===========  =========================================
 
-With simpful the whole executive cycle (``ariadne bench executive``) stays well inside the
-budget (cycle median 0.44 - 0.66 ms vs <= 1 ms), so by the issue's rule an own core is not
-justified and simpful is used; scikit-fuzzy (17 ms per cycle) does not fit. See
-``docs/executive.md`` for the table and the benchmark figures.
+Issue 6 alone did not justify an own core (the executive cycle stayed inside its 1 ms with
+simpful). Issue 7 does: the simulation runs all five layers at 16 Hz per robot at >= 100x
+real time, i.e. <= 0.62 ms per robot cycle in all (two raycasts, five layers, the world),
+and simpful's ~0.3 ms was half of it. So :meth:`SugenoRules.infer` is an own evaluator of
+the same zero-order Sugeno model (trapezoids, AND = min, weighted average) that repeats
+simpful's arithmetic step by step; simpful stays as the reference it is tested against
+over random inputs (< 1e-12; in fact equal). scikit-fuzzy (17 ms per cycle) does not fit.
+See ``docs/executive.md`` for the benchmark figures.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ import contextlib
 import io
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import simpful
 
@@ -64,12 +69,18 @@ Term = tuple[float, float, float, float]
 
 
 class SugenoRules:
-    """A zero-order Sugeno rule base on simpful: trapezoid terms, AND = min, weighted average.
+    """A zero-order Sugeno rule base: trapezoid terms, AND = min, weighted average.
 
     ``inputs`` are ``(name, terms, low, high)``: trapezoids ``(a, b, c, d)`` (infinite
     shoulders allowed; they are cut at the universe ``[low, high]``, and inputs are clamped
     into it so a shoulder holds beyond the universe). ``rules`` rows are ``(term index per
     input (-1 = any), output singleton)``. :meth:`infer` returns 0.0 when no rule fires.
+
+    :meth:`infer` is this module's own evaluator of the model (see the module docstring for
+    why); :meth:`infer_simpful` evaluates the same rule base with simpful, the reference it
+    is tested against. The own evaluator repeats simpful's arithmetic step by step (the
+    membership ``(x - a) * (1 / (b - a))`` clipped to [0, 1], ``min`` over a rule's
+    conditions, ``sum(w * out * 1.0) / sum(w)`` in rule order), so both give the same floats.
     """
 
     def __init__(self, inputs: Sequence[tuple[str, Sequence[Term], float, float]],
@@ -77,29 +88,79 @@ class SugenoRules:
         self.names = [name for name, *_ in inputs]
         self.bounds = [(low, high) for _, _, low, high in inputs]
         self.output = output
+        #: Per input, its terms cut at the universe: ``(a, b, c, d)``.
+        self.terms: list[list[Term]] = [
+            [cast(Term, tuple(min(max(v, low), high) for v in term)) for term in terms]
+            for _, terms, low, high in inputs]
+        #: Per rule, its conditions ``(input, term)`` and its output singleton.
+        self.rules: list[tuple[tuple[tuple[int, int], ...], float]] = [
+            (tuple((i, t) for i, t in enumerate(antecedent) if t >= 0), float(value))
+            for antecedent, value in rules]
+        self._rule_list = list(rules)
+        self._system: simpful.FuzzySystem | None = None
+
+    def infer(self, values: Sequence[float]) -> float:
+        """Crisp output for crisp ``values`` (one per input, clamped into its universe)."""
+        grades = []
+        for (low, high), terms, value in zip(self.bounds, self.terms, values, strict=True):
+            x = min(max(value, low), high)
+            grades.append([_trapezoid(x, a, b, c, d) for a, b, c, d in terms])
+        num = 0.0
+        den = 0.0
+        for conditions, out in self.rules:
+            weight = 1.0
+            first = True
+            for i, t in conditions:
+                grade = grades[i][t]
+                weight = grade if first else min(weight, grade)
+                first = False
+            num += weight * out * 1.0
+            den += weight
+        return 0.0 if den == 0.0 else float(num / den)
+
+    @property
+    def system(self) -> simpful.FuzzySystem:
+        """The rule base as a simpful ``FuzzySystem`` (the reference; built on first use)."""
+        if self._system is None:
+            self._system = self._simpful()
+        return self._system
+
+    def infer_simpful(self, values: Sequence[float]) -> float:
+        """:meth:`infer` evaluated by simpful (the reference implementation)."""
+        system = self.system
+        for name, (low, high), value in zip(self.names, self.bounds, values, strict=True):
+            system.set_variable(name, min(max(value, low), high))
+        return float(system.Sugeno_inference([self.output], ignore_warnings=True)[self.output])
+
+    def _simpful(self) -> simpful.FuzzySystem:
         system = simpful.FuzzySystem(show_banner=False, verbose=False)
-        for name, terms, low, high in inputs:
-            sets = [simpful.FuzzySet(function=simpful.Trapezoidal_MF(
-                        *(min(max(v, low), high) for v in term)), term=f"t{i}")
+        for name, terms in zip(self.names, self.terms, strict=True):
+            low, high = self.bounds[self.names.index(name)]
+            sets = [simpful.FuzzySet(function=simpful.Trapezoidal_MF(*term), term=f"t{i}")
                     for i, term in enumerate(terms)]
             system.add_linguistic_variable(
                 name, simpful.LinguisticVariable(sets, universe_of_discourse=[low, high]))
         texts = []
         with contextlib.redirect_stdout(io.StringIO()):  # simpful prints the model type
-            for k, (antecedent, value) in enumerate(rules):
+            for k, (antecedent, value) in enumerate(self._rule_list):
                 system.set_crisp_output_value(f"o{k}", float(value))
                 conditions = [f"({self.names[i]} IS t{t})" for i, t in enumerate(antecedent)
                               if t >= 0]
-                texts.append(f"IF {' AND '.join(conditions)} THEN ({output} IS o{k})")
+                texts.append(f"IF {' AND '.join(conditions)} THEN ({self.output} IS o{k})")
             system.add_rules(texts)
-        self.system = system
+        return system
 
-    def infer(self, values: Sequence[float]) -> float:
-        """Crisp output for crisp ``values`` (one per input, clamped into its universe)."""
-        system = self.system
-        for name, (low, high), value in zip(self.names, self.bounds, values, strict=True):
-            system.set_variable(name, min(max(value, low), high))
-        return float(system.Sugeno_inference([self.output], ignore_warnings=True)[self.output])
+
+def _trapezoid(x: float, a: float, b: float, c: float, d: float) -> float:
+    """Membership of ``x`` in the trapezoid ``(a, b, c, d)``, as simpful's
+    ``Trapezoidal_MF`` computes it (the same operations, clipped to [0, 1])."""
+    if x < b:
+        ret = (x - a) * (1 / (b - a)) if a != b else 1
+    elif b <= x <= c:
+        ret = 1
+    else:
+        ret = 1 + (x - c) * (-1 / (d - c)) if c != d else 1
+    return min(1, max(0, ret))
 
 
 # inputs of the speed rules: obstacle distance, |heading error|, distance to target

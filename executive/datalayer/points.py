@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from executive.datalayer._kernels import project_kernel
 from executive.datatypes import Pose, Scan
 
 
@@ -28,7 +29,8 @@ class BeamGeometry:
     ``origin_x_m``/``origin_y_m`` the sensor position in the robot frame.
     """
 
-    __slots__ = ("angles_rad", "pose", "cos", "sin", "origin_x_m", "origin_y_m", "centred")
+    __slots__ = ("angles_rad", "pose", "cos", "sin", "origin_x_m", "origin_y_m", "centred",
+                 "_bearings")
 
     def __init__(self, angles_rad: np.ndarray, pose: Pose | None = None) -> None:
         pose = pose or Pose()
@@ -43,6 +45,16 @@ class BeamGeometry:
         self.origin_x_m = float(pose.x_m)
         self.origin_y_m = float(pose.y_m)
         self.centred = self.origin_x_m == 0.0 and self.origin_y_m == 0.0
+        self._bearings: np.ndarray | None = None
+
+    @property
+    def bearings(self) -> np.ndarray:
+        """Each beam's direction as a bearing in the robot frame (``arctan2(sin, cos)``)."""
+        if self._bearings is None:
+            bearings = np.arctan2(self.sin, self.cos)
+            bearings.setflags(write=False)
+            self._bearings = bearings
+        return self._bearings
 
     @property
     def beams(self) -> int:
@@ -63,6 +75,13 @@ class BeamGeometry:
         Non-finite and negative ranges give ``nan`` points.
         """
         r = np.asarray(ranges_m, dtype=np.float64)
+        if r.ndim == 1 and r.shape == self.cos.shape:  # one scan: the compiled loop
+            return project_kernel(r, self.cos, self.sin, self.origin_x_m, self.origin_y_m,
+                                  self.centred)
+        return self._project_numpy(r)
+
+    def _project_numpy(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`project` in numpy (any shape; the reference of the compiled loop)."""
         with np.errstate(invalid="ignore"):
             r = np.where(np.isfinite(r) & (r >= 0.0), r, np.nan)
         x = r * self.cos
@@ -122,6 +141,10 @@ def polar_to_xy_batch(
     return BeamGeometry(np.asarray(angles_rad), sensor_pose).project(ranges)
 
 
+#: The geometries of the scanners :func:`merge_scans` has seen (a robot has one or two).
+_MERGE_GEOMETRIES = GeometryCache(size=16)
+
+
 def merge_scans(scans: Sequence[Scan], *, sensor: str = "merged") -> Scan:
     """Merge scans of several scanners (front and rear) into one robot-frame scan.
 
@@ -134,20 +157,19 @@ def merge_scans(scans: Sequence[Scan], *, sensor: str = "merged") -> Scan:
     """
     if not scans:
         raise ValueError("merge_scans needs at least one scan")
-    ranges_parts: list[np.ndarray] = []
-    bearing_parts: list[np.ndarray] = []
-    for scan in scans:
-        geometry = BeamGeometry(scan.angles_rad, scan.sensor_pose)
-        x, y = geometry.project(scan.ranges_m)
-        valid = np.isfinite(x)
-        bearing = np.where(
-            valid, np.arctan2(y, x), np.arctan2(geometry.sin, geometry.cos)
-        )
-        rng = np.where(valid, np.hypot(x, y), scan.ranges_m)
-        ranges_parts.append(rng)
-        bearing_parts.append(bearing)
-    ranges = np.concatenate(ranges_parts)
-    bearings = np.concatenate(bearing_parts)
+    geometries = [_MERGE_GEOMETRIES.get(scan.angles_rad, scan.sensor_pose) for scan in scans]
+    if len(scans) == 1:
+        x, y = geometries[0].project(scans[0].ranges_m)
+        raw, fallback = scans[0].ranges_m, geometries[0].bearings
+    else:  # one pass over all beams (elementwise: the same floats as scan by scan)
+        points = [g.project(scan.ranges_m) for g, scan in zip(geometries, scans, strict=True)]
+        x = np.concatenate([p[0] for p in points])
+        y = np.concatenate([p[1] for p in points])
+        raw = np.concatenate([scan.ranges_m for scan in scans])
+        fallback = np.concatenate([g.bearings for g in geometries])
+    valid = np.isfinite(x)
+    bearings = np.where(valid, np.arctan2(y, x), fallback)
+    ranges = np.where(valid, np.hypot(x, y), raw)
     order = np.argsort(bearings, kind="stable")
     first = scans[0]
     return Scan(

@@ -33,6 +33,11 @@ from typing import Any, cast
 import numpy as np
 import yaml
 
+from executive.datalayer._kernels import (
+    SHAPE_RECTANGLE,
+    SHAPE_SEMICIRCLE,
+    check_points_kernel,
+)
 from executive.datalayer.points import BeamGeometry
 from executive.datatypes import ZoneState, ZoneVerdict
 from executive.errors import ConfigError, ConfigErrors
@@ -238,6 +243,15 @@ class ZoneSet:
         self._priority_list: tuple[int, ...] = tuple(int(k) for k in self.priority)
         self._last_active: tuple[float, tuple[int, ...]] | None = None
         self._compiled: dict[tuple[int, float, float, Any], CompiledZones] = {}
+        # the point path's compiled loop: shape code and parameters per zone
+        self._shapes = np.array([SHAPE_RECTANGLE if z.shape is ZoneShape.RECTANGLE
+                                 else SHAPE_SEMICIRCLE for z in self.zones], dtype=np.int64)
+        self._params = np.array(
+            [(z.x_min_m, z.x_max_m, z.y_min_m, z.y_max_m, 0.0)
+             if z.shape is ZoneShape.RECTANGLE else
+             (z.centre_x_m, z.centre_y_m, math.cos(z.heading_rad), math.sin(z.heading_rad),
+              z.radius_m**2) for z in self.zones], dtype=np.float64).reshape(-1, 5)
+        self._active_arrays: dict[tuple[int, ...], np.ndarray] = {}
 
     def __len__(self) -> int:
         return len(self.zones)
@@ -273,6 +287,13 @@ class ZoneSet:
         """Check one scan's robot-frame points (``nan`` = no valid return) in O(n)."""
         x = np.asarray(x_m, dtype=np.float64)
         y = np.asarray(y_m, dtype=np.float64)
+        if x.ndim == 1 and x.shape == y.shape:
+            return self._check_points_1d(x, y, speed_mps=speed_mps, stamp_s=stamp_s)
+        return self._check_points_numpy(x, y, speed_mps=speed_mps, stamp_s=stamp_s)
+
+    def _check_points_numpy(self, x: np.ndarray, y: np.ndarray, *, speed_mps: float,
+                            stamp_s: float) -> ZoneVerdict:
+        """:meth:`check_points` in numpy (the reference of the compiled loop)."""
         valid = np.isfinite(x) & np.isfinite(y)
         valid_beams = int(np.count_nonzero(valid))
         nearest = float(np.sqrt(np.fmin.reduce(np.where(valid, x * x + y * y, np.inf),
@@ -294,6 +315,32 @@ class ZoneSet:
         length = math.hypot(float(x[j] - x[i]), float(y[j] - y[i]))
         zone = self.zones[chosen]
         return ZoneVerdict(zone.state, nearest, length, limit, valid_beams, zone.name, stamp_s)
+
+    def _check_points_1d(self, x: np.ndarray, y: np.ndarray, *, speed_mps: float,
+                         stamp_s: float) -> ZoneVerdict:
+        """:meth:`check_points` of 1-D points through the compiled loop (the same floats)."""
+        ids = self.active_indices(speed_mps)
+        order = self._active_arrays.get(ids)
+        if order is None:
+            order = self._active_arrays[ids] = np.array(ids, dtype=np.int64)
+        valid_beams, nearest2, first, last = check_points_kernel(
+            x, y, self._shapes, self._params, order)
+        nearest = math.sqrt(nearest2)
+        chosen: int | None = None
+        i = j = 0
+        limit = math.inf
+        for z, k in enumerate(ids):
+            if first[z] >= 0:
+                limit = min(limit, self.zones[k].speed_limit_mps)
+                if chosen is None:
+                    chosen, i, j = k, int(first[z]), int(last[z])
+        if chosen is None:
+            return ZoneVerdict(ZoneState.FREE, nearest, 0.0, self.free_speed_limit_mps,
+                               int(valid_beams), None, stamp_s)
+        length = math.hypot(float(x[j] - x[i]), float(y[j] - y[i]))
+        zone = self.zones[chosen]
+        return ZoneVerdict(zone.state, nearest, length, limit, int(valid_beams), zone.name,
+                           stamp_s)
 
     def check_points_batch(
         self, x_m: np.ndarray, y_m: np.ndarray, *, speed_mps: np.ndarray | float = 0.0

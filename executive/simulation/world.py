@@ -304,16 +304,21 @@ class World:
         if not robot.alive:
             return []
         pose = robot.pose
+        which = [w for w in ("front", "rear") if not robot.laser_silent[w]]
+        if not which:
+            return []
+        sensors = [self.laser(robot, w, pose.floor) for w in which]
         dynamic = self.dynamic_on(pose.floor, exclude=name)
+        cast = getattr(type(sensors[0]), "scan_many", None)
+        if cast is not None:  # both lasers in one call (the same scans)
+            return list(cast(sensors, pose, now_s, dynamic=dynamic,
+                             odometry=robot.drive.odometry))
         out = []
-        for which in ("front", "rear"):
-            if robot.laser_silent[which]:
-                continue
-            sensor = self.laser(robot, which, pose.floor)
+        for sensor in sensors:
             scan = sensor.scan_at(pose, now_s, dynamic=dynamic)
             out.append(Scan(stamp_s=scan.stamp_s, ranges_m=scan.ranges_m,
                             angles_rad=scan.angles_rad, max_range_m=scan.max_range_m,
-                            sensor=which, sensor_pose=scan.sensor_pose,
+                            sensor=scan.sensor, sensor_pose=scan.sensor_pose,
                             odometry=robot.drive.odometry, reference_pose=pose))
         return out
 

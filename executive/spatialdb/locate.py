@@ -32,13 +32,15 @@ class CorridorLocator:
                              math.cos(c.orientation_rad), math.sin(c.orientation_rad),
                              c.length_m, c.width_m, penalty(c)))
         self._table = np.array(rows, dtype=np.float64).reshape(-1, 9)
+        # one table per floor, split once: locate runs several times per control cycle
+        self._floors = {int(level): self._table[self._table[:, 0] == level]
+                        for level in np.unique(self._table[:, 0])}
 
     def locate(self, pose: Pose, *, prefer: int | None = None
                ) -> tuple[int, float, float] | None:
         """``(corridor, along_m, lateral_m)`` of the pose, ``None`` outside every corridor."""
-        t = self._table
-        on = t[t[:, 0] == pose.floor]
-        if not len(on):
+        on = self._floors.get(pose.floor)
+        if on is None:
             return None
         dx, dy = pose.x_m - on[:, 2], pose.y_m - on[:, 3]
         along = dx * on[:, 4] + dy * on[:, 5]

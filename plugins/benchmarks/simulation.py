@@ -10,7 +10,11 @@ drive, batteries, doors, elevators and people. Figures:
   second with one (three) robots busy on delivery jobs (targets: >= 100 and >= 30);
 - ``default_scenario_wall_s``: wall time of the default scenario
   (``missions/scenarios/working_day.yaml``, target < 120 s);
-- ``peak_rss_mb``: the peak resident set size of the process (VmHWM).
+- ``peak_rss_mb``: the peak resident set size of the process (VmHWM);
+- ``cycle_ms_*``: where one robot's cycle goes (wall ms per cycle, one busy robot, half the
+  simulated time): ``scans`` (both lasers), ``layer_1`` .. ``layer_3``, ``navigator``,
+  ``executive_rest`` (tree tick, guidance, blackboard), ``world_step``, ``agent_rest`` and
+  ``total`` (the 16 Hz budget of 100x real time is 0.625 ms).
 
 ``quick`` times 20 simulated seconds instead of 120 and runs the first simulated hour of
 the default scenario only.
@@ -21,9 +25,10 @@ from __future__ import annotations
 import resource
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import structlog
 
@@ -38,6 +43,55 @@ JOBS = (("C2-T12", "C3-T35"), ("post", "C2-T24"), ("kitchen", "C1-T26"))
 
 def busy_realtime_factor(robots: int, sim_s: float) -> float:
     """Simulated / wall seconds of ``robots`` robots busy on jobs for ``sim_s`` seconds."""
+    simulated, wall, _ = _busy_run(robots, sim_s)
+    return simulated / wall
+
+
+#: The parts of one robot cycle :func:`cycle_breakdown_ms` times (figure suffixes).
+PARTS = ("scans", "layer_1", "layer_2", "layer_3", "navigator", "executive_rest", "world_step",
+         "agent_rest")
+
+
+def cycle_breakdown_ms(robots: int, sim_s: float) -> dict[str, float]:
+    """Mean wall milliseconds per robot cycle of each part (:data:`PARTS`) and in all.
+
+    The same run as :func:`busy_realtime_factor`, with the parts timed where the agent calls
+    them: the two lasers (``World.scans``), layer I (the data layer), II (the extractor),
+    III (the localizer step), the navigator; ``executive_rest`` is the rest of
+    ``Executive.step`` (the mission tree's tick, guidance, the blackboard),
+    ``world_step`` the world's share per robot, ``agent_rest`` the agent's own work
+    (state update, staff, pose error). Timing adds a little overhead of its own.
+    """
+    timers = {name: 0.0 for name in (*PARTS, "agent", "executive")}
+    _simulated, _wall, cycles = _busy_run(robots, sim_s, timers=timers)
+    per = 1000.0 / max(cycles, 1)
+    inner = sum(timers[k] for k in ("layer_1", "layer_2", "layer_3", "navigator"))
+    timers["executive_rest"] = timers["executive"] - inner
+    timers["agent_rest"] = timers["agent"] - timers["executive"] - timers["scans"]
+    out = {name: round(timers[name] * per, 3) for name in PARTS}
+    out["total"] = round(sum(timers[name] for name in PARTS) * per, 3)
+    return out
+
+
+def _timed(timers: dict[str, float], key: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` adding its wall time to ``timers[key]``."""
+    def run(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            timers[key] += time.perf_counter() - start
+
+    return run
+
+
+def _busy_run(robots: int, sim_s: float, *, timers: dict[str, float] | None = None
+              ) -> tuple[float, float, int]:
+    """Run ``robots`` busy robots for ``sim_s``: ``(simulated s, wall s, robot cycles)``.
+
+    With ``timers`` the parts of the cycle are timed into it (see
+    :func:`cycle_breakdown_ms`), through wrappers on this run's own objects.
+    """
     from executive.pluginmanager import load_catalog
     from executive.simclock import SimClock
     from executive.simulation.agents import Blockages, ExecutiveAgent, Task
@@ -56,6 +110,29 @@ def busy_realtime_factor(robots: int, sim_s: float) -> float:
     blockages = Blockages()
     agents = [ExecutiveAgent(name=n, world=world, clock=clock, catalog=catalog,
                              blockages=blockages) for n in names]
+    world_step: Callable[[float, float], None] = world.step
+    steppers: list[Callable[[float, float], Any]] = [agent.step for agent in agents]
+    if timers is not None:
+        world.scans = _timed(timers, "scans", world.scans)  # type: ignore[method-assign]
+        world_step = _timed(timers, "world_step", world.step)
+        steppers = [_timed(timers, "agent", agent.step) for agent in agents]
+        for agent in agents:
+            ex = agent.executive
+            ex.step = _timed(timers, "executive", ex.step)  # type: ignore[method-assign]
+            ex.data_layer.process_merged = _timed(  # type: ignore[method-assign]
+                timers, "layer_1", ex.data_layer.process_merged)
+            ex.data_layer.process = _timed(  # type: ignore[method-assign]
+                timers, "layer_1", ex.data_layer.process)
+            ex.extractor.extract = _timed(timers, "layer_2", ex.extractor.extract)
+            ex._localize = _timed(timers, "layer_3", ex._localize)  # type: ignore[method-assign]
+            ex.navigator.command = _timed(  # type: ignore[method-assign]
+                timers, "navigator", ex.navigator.command)
+    from executive.datalayer import _kernels
+    from plugins.features import roco_jit
+    from plugins.sensors import simulated_laser
+
+    for warm_up in (simulated_laser.warm_up, _kernels.warm_up, roco_jit.warm_up):
+        warm_up()  # the compiled kernels are loaded before the clock starts
     dt = 1.0 / 16.0
     with tempfile.TemporaryDirectory(prefix="ariadne-bench-") as folder, EventLog(
             Path(folder) / "events.jsonl", clock):
@@ -63,20 +140,22 @@ def busy_realtime_factor(robots: int, sim_s: float) -> float:
             pickup, delivery = JOBS[k % len(JOBS)]
             agent.start(Task("job", f"bench-{k}", building.find_place(pickup),
                              building.find_place(delivery)), clock.now_s())
+        cycles_before = sum(agent.cycles for agent in agents)
         start = time.perf_counter()
         steps = int(sim_s / dt)
         for _ in range(steps):
             now = clock.now_s()
             for k, agent in enumerate(agents):
-                agent.step(now, dt)
+                steppers[k](now, dt)
                 if not agent.busy:  # keep it busy: the next job
                     pickup, delivery = JOBS[(k + 1) % len(JOBS)]
                     agent.start(Task("job", f"bench-{k}", building.find_place(pickup),
                                      building.find_place(delivery)), now)
-            world.step(now + dt, dt)
+            world_step(now + dt, dt)
             clock.advance(dt)
         wall = time.perf_counter() - start
-    return steps * dt / wall
+        cycles = sum(agent.cycles for agent in agents) - cycles_before
+    return steps * dt, wall, cycles
 
 
 def default_scenario_wall_s(*, hours: float | None = None) -> float:
@@ -116,11 +195,13 @@ class SimulationBenchmark(Benchmark):
         one = busy_realtime_factor(1, sim_s)
         three = busy_realtime_factor(3, sim_s)
         wall = default_scenario_wall_s(hours=1.0 if quick else None)
+        parts = cycle_breakdown_ms(1, sim_s / 2.0)
         figures = {
             "realtime_factor_1_robot": round(one, 1),
             "realtime_factor_3_robots": round(three, 1),
             "default_scenario_wall_s": round(wall, 1),
             "peak_rss_mb": round(peak_rss_mb(), 1),
+            **{f"cycle_ms_{name}": value for name, value in parts.items()},
         }
         log.info("benchmark_finished", layer="simulation", bench=self.name, quick=quick,
                  **figures)

@@ -20,6 +20,8 @@ frame (REP 103), ``inf`` means nothing within the maximum range, ``nan`` an inva
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -29,6 +31,7 @@ from typing import Any, ClassVar, cast
 
 import numpy as np
 import structlog
+from numba import njit
 
 from executive.datatypes import Pose, Scan, SensorMetadata
 from executive.errors import ConfigError
@@ -72,7 +75,13 @@ class Box:
         local = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
         rot = np.array([[c, -s], [s, c]])
         corners = local @ rot.T + np.array([self.x_m, self.y_m])
-        return np.hstack([corners, np.roll(corners, -1, axis=0)])
+        out = np.empty((4, 4))
+        out[:, :2] = corners
+        out[:, 2:] = corners[_NEXT_CORNER]  # each corner to the next one
+        return out
+
+
+_NEXT_CORNER = np.array([1, 2, 3, 0])
 
 
 DynamicObject = Circle | Box
@@ -143,12 +152,21 @@ class SegmentGrid:
 
 
 def beam_angles(beams: int = 361, fov_rad: float = math.pi) -> np.ndarray:
-    """Beam directions in the sensor frame: ``beams`` evenly from ``-fov/2`` to ``+fov/2``."""
+    """Beam directions in the sensor frame: ``beams`` evenly from ``-fov/2`` to ``+fov/2``.
+
+    The array is read-only and shared by every caller with the same beams and field of
+    view (sensors with equal angle sets are then recognised by identity).
+    """
     if beams < 1:
         raise ValueError("a laser needs at least one beam")
-    if beams == 1:
-        return np.zeros(1)
-    return np.linspace(-fov_rad / 2.0, fov_rad / 2.0, beams)
+    return _beam_angles(int(beams), float(fov_rad))
+
+
+@functools.lru_cache(maxsize=64)
+def _beam_angles(beams: int, fov_rad: float) -> np.ndarray:
+    angles = np.zeros(1) if beams == 1 else np.linspace(-fov_rad / 2.0, fov_rad / 2.0, beams)
+    angles.setflags(write=False)
+    return angles
 
 
 def raycast(
@@ -209,9 +227,11 @@ def raycast(
                 hits[pairs_beam[won]] = ids[pairs_seg[won]]
     if circles is not None and len(circles):
         circ = np.asarray(circles, dtype=np.float64).reshape(-1, 3)
-        dirs = np.stack([np.cos(angles + yaw_rad), np.sin(angles + yaw_rad)], axis=1)
+        cos, sin = np.cos(angles + yaw_rad), np.sin(angles + yaw_rad)
         cx, cy, r = circ[:, 0] - ox, circ[:, 1] - oy, circ[:, 2]
-        b = dirs @ np.stack([cx, cy])  # (beams, circles): projection of the centre
+        # (beams, circles): projection of the centre (elementwise, not a BLAS product, so
+        # the compiled kernel computes the very same values)
+        b = cos[:, None] * cx + sin[:, None] * cy
         disc = b * b - (cx * cx + cy * cy - r * r)
         with np.errstate(invalid="ignore"):
             t = b - np.sqrt(disc)
@@ -257,6 +277,142 @@ def _beam_pairs(
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     return np.concatenate(seg_parts), np.concatenate(beam_parts)
+
+
+# --------------------------------------------------------------------------- compiled cast
+
+
+@njit(cache=True)
+def _interval_beams(lo: float, width: float, shift: float, first: float, step: float,
+                    n_beams: int) -> tuple[int, int]:
+    """First and last beam index inside ``[lo + shift, lo + shift + width]`` (as
+    :func:`_beam_pairs` computes them)."""
+    start = lo + shift
+    i0 = int(math.ceil((start - first) / step - 1e-9))
+    i1 = int(math.floor((start + width - first) / step + 1e-9))
+    return max(i0, 0), min(i1, n_beams - 1)
+
+
+@njit(cache=True)
+def _cast_kernel(static_seg: np.ndarray, ids_all: np.ndarray, id_starts: np.ndarray,
+                 extra_seg: np.ndarray, origins: np.ndarray, dirs_x: np.ndarray,
+                 dirs_y: np.ndarray, first: float, step: float, circles: np.ndarray,
+                 max_range_m: float, ranges: np.ndarray, hits: np.ndarray) -> None:
+    """:func:`raycast` for several sensor origins at once, as loops (same arithmetic).
+
+    Origin ``s`` tests the rows ``ids_all[id_starts[s]:id_starts[s + 1]]`` of ``static_seg``
+    (its candidates) followed by all rows of ``extra_seg``; a static hit is its row index,
+    extra row ``k`` is ``len(static_seg) + k``. ``origins`` is ``(S, 3)``: x, y, yaw;
+    ``dirs_x``/``dirs_y`` ``(S, B)`` are the beam directions (cos/sin of angle + yaw, from
+    numpy, so they are the reference's values). Pairs are visited in the reference's order
+    (all segments unshifted, then all shifted by one turn when any interval wraps), so the
+    ranges and the winning hit on ties are the reference's. Writes ``ranges``/``hits``
+    ``(S, B)``.
+    """
+    n_extra = extra_seg.shape[0]
+    n_static = static_seg.shape[0]
+    n_beams = dirs_x.shape[1]
+    n_circ = circles.shape[0]
+    tau = 2.0 * math.pi
+    most = 0
+    for s in range(origins.shape[0]):
+        most = max(most, id_starts[s + 1] - id_starts[s])
+    lo = np.empty(most + n_extra)
+    width = np.empty(most + n_extra)
+    pxs = np.empty(most + n_extra)
+    pys = np.empty(most + n_extra)
+    exs = np.empty(most + n_extra)
+    eys = np.empty(most + n_extra)
+    seg_ids = np.empty(most + n_extra, dtype=np.int64)
+    # With every beam within +-90 degrees of the heading, a segment lying wholly behind the
+    # sensor (both ends more than 1 um behind it) can get no beam in its interval, and an
+    # interval of a segment in front of it reaches the shifted pass only if it wraps
+    # itself: leaving such segments out changes no pair, so no range and no hit.
+    forward_only = (first >= -0.5 * math.pi - 1e-12
+                    and first + step * (n_beams - 1) <= 0.5 * math.pi + 1e-12)
+    for s in range(origins.shape[0]):
+        ids = ids_all[id_starts[s]:id_starts[s + 1]]
+        n_ids = ids.shape[0]
+        ox = origins[s, 0]
+        oy = origins[s, 1]
+        yaw = origins[s, 2]
+        hx = math.cos(yaw)
+        hy = math.sin(yaw)
+        wraps = False
+        n_seg = 0
+        for k in range(n_ids + n_extra):
+            row = static_seg[ids[k]] if k < n_ids else extra_seg[k - n_ids]
+            px = row[0] - ox
+            py = row[1] - oy
+            qx = row[2] - ox
+            qy = row[3] - oy
+            if forward_only and px * hx + py * hy < -1e-6 and qx * hx + qy * hy < -1e-6:
+                continue
+            a0 = math.atan2(py, px) - yaw
+            sweep = math.atan2(px * qy - py * qx, px * qx + py * qy)
+            low = a0 if sweep >= 0.0 else a0 + sweep
+            low = (low + math.pi) % tau - math.pi
+            w = abs(sweep)
+            lo[n_seg] = low
+            width[n_seg] = w
+            pxs[n_seg] = px
+            pys[n_seg] = py
+            exs[n_seg] = qx - px
+            eys[n_seg] = qy - py
+            seg_ids[n_seg] = ids[k] if k < n_ids else n_static + (k - n_ids)
+            n_seg += 1
+            if low + w > math.pi:
+                wraps = True
+        best = ranges[s]
+        hit = hits[s]
+        for b in range(n_beams):
+            best[b] = np.inf
+            hit[b] = -1
+        n_shifts = 2 if wraps else 1
+        for h in range(n_shifts):
+            shift = 0.0 if h == 0 else -tau
+            for k in range(n_seg):
+                i0, i1 = _interval_beams(lo[k], width[k], shift, first, step, n_beams)
+                if i1 < i0:
+                    continue
+                spx = pxs[k]
+                spy = pys[k]
+                ex = exs[k]
+                ey = eys[k]
+                seg_id = seg_ids[k]
+                for b in range(i0, i1 + 1):
+                    dx = dirs_x[s, b]
+                    dy = dirs_y[s, b]
+                    denom = dx * ey - dy * ex
+                    if not abs(denom) > 1e-12:
+                        continue
+                    t = (spx * ey - spy * ex) / denom
+                    u = (spx * dy - spy * dx) / denom
+                    if u >= -1e-9 and u <= 1.0 + 1e-9 and t > 1e-6 and t <= best[b]:
+                        best[b] = t
+                        hit[b] = seg_id
+        for b in range(n_beams):
+            dx = dirs_x[s, b]
+            dy = dirs_y[s, b]
+            tc = np.inf
+            jc = -1
+            for j in range(n_circ):
+                cx = circles[j, 0] - ox
+                cy = circles[j, 1] - oy
+                r = circles[j, 2]
+                proj = dx * cx + dy * cy
+                disc = proj * proj - (cx * cx + cy * cy - r * r)
+                if disc >= 0.0:
+                    t = proj - math.sqrt(disc)
+                    if t > 1e-6 and t < tc:
+                        tc = t
+                        jc = j
+            if tc < best[b]:
+                best[b] = tc
+                hit[b] = -2 - jc
+            if best[b] > max_range_m:
+                best[b] = np.inf
+                hit[b] = -1
 
 
 # --------------------------------------------------------------------------- the sensor
@@ -317,10 +473,13 @@ class SimulatedLaserSensor(Sensor):
             segments, kinds, door_numbers = _building_segments(building, level)
         if segments is None:
             segments = np.zeros((0, 4))
-        self.segments = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+        # (shaped arrays are kept as they are: sensors on one floor share them, see
+        # _static_geometry)
+        self.segments = _shaped(np.asarray(segments, dtype=np.float64), (-1, 4))
         n = len(self.segments)
-        self.kinds = None if kinds is None else np.asarray(kinds).reshape(n)
-        self.door_numbers = None if door_numbers is None else np.asarray(door_numbers).reshape(n)
+        self.kinds = None if kinds is None else _shaped(np.asarray(kinds), (n,))
+        self.door_numbers = (None if door_numbers is None
+                             else _shaped(np.asarray(door_numbers), (n,)))
         self.level = level
         self.pose_fn = pose_fn
         self.count = count
@@ -335,6 +494,8 @@ class SimulatedLaserSensor(Sensor):
         self.dynamic = tuple(dynamic)
         self.sensor = sensor
         self.angles_rad = beam_angles(beams, fov_rad)
+        self._first_rad = float(self.angles_rad[0])
+        self._step_rad = float((self.angles_rad[-1] - self.angles_rad[0]) / (beams - 1))
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         self._cell_m = cell_m
@@ -346,15 +507,12 @@ class SimulatedLaserSensor(Sensor):
     def set_open_doors(self, open_doors: Iterable[int]) -> None:
         """Open exactly the door leaves numbered in ``open_doors`` (all others closed)."""
         self.open_doors = frozenset(int(d) for d in open_doors)
-        active = np.ones(len(self.segments), dtype=bool)
-        if self.open_doors and self.door_numbers is not None:
-            leaf = np.isin(self.door_numbers, list(self.open_doors))
-            if self.kinds is not None:
-                leaf &= np.isin(self.kinds, _door_kind_codes())
-            active &= ~leaf
-        self.active = active
-        self._active_ids = np.flatnonzero(active)
-        self._grid = SegmentGrid(self.segments[active], cell_m=self._cell_m)
+        static = _static_geometry(self.segments, self.kinds, self.door_numbers,
+                                  self.open_doors, self._cell_m)
+        self._static = static
+        self.active = static.active
+        self._active_ids = static.active_ids
+        self._grid = static.grid
 
     @property
     def metadata(self) -> SensorMetadata:
@@ -389,34 +547,14 @@ class SimulatedLaserSensor(Sensor):
 
         Hit indices refer to rows of :attr:`segments`; ``-1`` is no hit, ``-2 - j`` the
         ``j``-th dynamic circle, ``-1000 - k`` the ``k``-th side of the dynamic boxes.
+        Computed by the compiled kernel; :func:`raycast` is the numpy reference.
         """
-        sensor_pose = pose.compose(self.mount)
         objects = self.dynamic if dynamic is None else tuple(dynamic)
-        circles = [(o.x_m, o.y_m, o.radius_m) for o in objects if isinstance(o, Circle)]
-        boxes = [o.segments() for o in objects if isinstance(o, Box)]
-        cand = self._grid.near(sensor_pose.x_m, sensor_pose.y_m, self.max_range_m)
-        seg = self.segments[self._active_ids]
-        if boxes:
-            nb = sum(len(b) for b in boxes)
-            seg = np.vstack([seg, *boxes])
-            cand = np.concatenate([cand, np.arange(len(seg) - nb, len(seg))])
-        ranges, hits = raycast(
-            (sensor_pose.x_m, sensor_pose.y_m),
-            sensor_pose.yaw_rad,
-            self.angles_rad,
-            seg,
-            max_range_m=self.max_range_m,
-            candidates=cand,
-            circles=np.array(circles) if circles else None,
-            return_hits=True,
-        )
+        circles, boxes = _dynamic_arrays(objects)
+        ranges, hits = _cast_group([self], pose, circles, boxes)
         if return_hits:
-            n_static = len(self._active_ids)
-            static = (hits >= 0) & (hits < n_static)
-            mapped = np.where(static, self._active_ids[np.clip(hits, 0, n_static - 1)], hits)
-            mapped = np.where(hits >= n_static, -1000 - (hits - n_static), mapped)
-            return ranges, mapped
-        return ranges
+            return ranges[0], self._static.map_hits(hits[0])
+        return ranges[0]
 
     def scan_at(
         self, pose: Pose, stamp_s: float, *, dynamic: Sequence[DynamicObject] | None = None
@@ -428,7 +566,10 @@ class SimulatedLaserSensor(Sensor):
         """
         ranges = self.ranges_at(pose, dynamic=dynamic)
         assert isinstance(ranges, np.ndarray)
-        ranges = self._corrupt(ranges)
+        return self._scan(self._corrupt(ranges), pose, stamp_s)
+
+    def _scan(self, ranges: np.ndarray, pose: Pose, stamp_s: float,
+              odometry: Pose | None = None) -> Scan:
         return Scan(
             stamp_s=stamp_s,
             ranges_m=ranges,
@@ -436,6 +577,7 @@ class SimulatedLaserSensor(Sensor):
             max_range_m=self.max_range_m,
             sensor=self.sensor,
             sensor_pose=self.mount,
+            odometry=odometry,
             reference_pose=pose,
         )
 
@@ -443,8 +585,10 @@ class SimulatedLaserSensor(Sensor):
         out = ranges.copy()
         if self.noise_std_m > 0.0:
             finite = np.isfinite(out)
-            out[finite] += self._rng.normal(0.0, self.noise_std_m, int(finite.sum()))
-            out[finite] = np.maximum(out[finite], 0.0)
+            noisy = out[finite]
+            noisy += self._rng.normal(0.0, self.noise_std_m, noisy.shape[0])
+            np.maximum(noisy, 0.0, out=noisy)
+            out[finite] = noisy
         if self.max_range_prob > 0.0:
             out[self._rng.random(out.shape[0]) < self.max_range_prob] = np.inf
         if self.dropout_prob > 0.0:
@@ -475,6 +619,176 @@ class SimulatedLaserSensor(Sensor):
             yield self.scan_at(pose, stamp)
 
 
+# --------------------------------------------------------------------------- shared geometry
+
+
+class _StaticGeometry:
+    """The beam-blocking static segments of one floor with one set of open doors.
+
+    Shared by every sensor built on the same segment arrays with the same open doors (a
+    robot's front and rear laser): the active rows, their grid and a cache of the grid's
+    candidate lists per cell range (the list only changes when the sensor enters another
+    cell, and it is exact: a segment outside it is beyond the maximum range).
+    """
+
+    def __init__(self, segments: np.ndarray, kinds: np.ndarray | None,
+                 door_numbers: np.ndarray | None, open_doors: frozenset[int],
+                 cell_m: float) -> None:
+        self.segments = segments
+        self.kinds = kinds
+        self.door_numbers = door_numbers
+        active = np.ones(len(segments), dtype=bool)
+        if open_doors and door_numbers is not None:
+            leaf = np.isin(door_numbers, list(open_doors))
+            if kinds is not None:
+                leaf &= np.isin(kinds, _door_kind_codes())
+            active &= ~leaf
+        self.active = active
+        self.active_ids = np.flatnonzero(active)
+        self.static = np.ascontiguousarray(segments[active], dtype=np.float64).reshape(-1, 4)
+        self.grid = SegmentGrid(self.static, cell_m=cell_m)
+        self._near: dict[tuple[int, int, int, int], np.ndarray] = {}
+        self._stacked: dict[tuple[int, ...],
+                            tuple[list[np.ndarray], np.ndarray, np.ndarray]] = {}
+
+    def candidates(self, x_m: float, y_m: float, radius_m: float) -> np.ndarray:
+        """:meth:`SegmentGrid.near`, cached per range of cells."""
+        grid = self.grid
+        ox, oy = float(grid.origin[0]), float(grid.origin[1])
+        cell = grid.cell_m
+        key = (math.floor((x_m - radius_m - ox) / cell), math.floor((y_m - radius_m - oy) / cell),
+               math.floor((x_m + radius_m - ox) / cell), math.floor((y_m + radius_m - oy) / cell))
+        found = self._near.get(key)
+        if found is None:
+            if len(self._near) >= 4096:
+                self._near.clear()
+            found = grid.near(x_m, y_m, radius_m)
+            self._near[key] = found
+        return found
+
+    def stacked(self, parts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate lists of several origins as one ``int64`` array and its starts
+        (cached by the lists' identity: they only change when a sensor changes cells)."""
+        key = tuple(id(p) for p in parts)
+        found = self._stacked.get(key)
+        if found is not None and all(a is b for a, b in zip(found[0], parts, strict=True)):
+            return found[1], found[2]
+        ids = np.concatenate(parts).astype(np.int64, copy=False)
+        starts = np.zeros(len(parts) + 1, dtype=np.int64)
+        np.cumsum([len(p) for p in parts], out=starts[1:])
+        if len(self._stacked) >= 256:
+            self._stacked.clear()
+        self._stacked[key] = (list(parts), ids, starts)
+        return ids, starts
+
+    def map_hits(self, hits: np.ndarray) -> np.ndarray:
+        """Kernel hit indices (active rows, then box sides) as :meth:`ranges_at` names them."""
+        n_static = len(self.active_ids)
+        static = (hits >= 0) & (hits < n_static)
+        mapped = np.where(static, self.active_ids[np.clip(hits, 0, n_static - 1)], hits)
+        return np.where(hits >= n_static, -1000 - (hits - n_static), mapped)
+
+
+_STATIC_CACHE: dict[tuple[int, int, int, frozenset[int], float], _StaticGeometry] = {}
+
+
+def _static_geometry(segments: np.ndarray, kinds: np.ndarray | None,
+                     door_numbers: np.ndarray | None, open_doors: frozenset[int],
+                     cell_m: float) -> _StaticGeometry:
+    """The shared :class:`_StaticGeometry` of these arrays (by identity) and open doors."""
+    key = (id(segments), id(kinds), id(door_numbers), open_doors, cell_m)
+    found = _STATIC_CACHE.get(key)
+    if (found is None or found.segments is not segments or found.kinds is not kinds
+            or found.door_numbers is not door_numbers):
+        if len(_STATIC_CACHE) >= 256:
+            _STATIC_CACHE.pop(next(iter(_STATIC_CACHE)))
+        found = _StaticGeometry(segments, kinds, door_numbers, open_doors, cell_m)
+        _STATIC_CACHE[key] = found
+    return found
+
+
+def _shaped(array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``array`` itself when it already has ``shape`` (-1 matches any length), else
+    reshaped."""
+    if array.ndim == len(shape) and all(
+            want in (-1, have) for want, have in zip(shape, array.shape, strict=True)):
+        return array
+    return array.reshape(shape)
+
+
+_NO_CIRCLES = np.zeros((0, 3))
+_NO_BOXES = np.zeros((0, 4))
+
+
+def _dynamic_arrays(objects: Sequence[DynamicObject]) -> tuple[np.ndarray, np.ndarray]:
+    """``(M, 3)`` circles (x, y, radius) and ``(K, 4)`` box sides of dynamic objects."""
+    circles = [(o.x_m, o.y_m, o.radius_m) for o in objects if isinstance(o, Circle)]
+    boxes = [o.segments() for o in objects if isinstance(o, Box)]
+    return (np.array(circles, dtype=np.float64) if circles else _NO_CIRCLES,
+            np.vstack(boxes) if boxes else _NO_BOXES)
+
+
+def _cast_group(sensors: Sequence[SimulatedLaserSensor], pose: Pose, circles: np.ndarray,
+                boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Noise-free ``(S, B)`` ranges and kernel hits of sensors sharing geometry and beams."""
+    first = sensors[0]
+    static = first._static
+    angles = first.angles_rad
+    rows = []
+    parts = []
+    for sensor in sensors:
+        at = pose.compose(sensor.mount)
+        rows.append((at.x_m, at.y_m, at.yaw_rad))
+        parts.append(static.candidates(at.x_m, at.y_m, first.max_range_m))
+    origins = np.array(rows)
+    ids, starts = static.stacked(parts)
+    turned = angles + origins[:, 2:3]
+    dirs_x = np.cos(turned)
+    dirs_y = np.sin(turned)
+    ranges = np.empty(turned.shape)
+    hits = np.empty(turned.shape, dtype=np.int64)
+    _cast_kernel(static.static, ids, starts, boxes, origins, dirs_x, dirs_y, first._first_rad,
+                 first._step_rad, circles, float(first.max_range_m), ranges, hits)
+    return ranges, hits
+
+
+def scan_many(sensors: Sequence[SimulatedLaserSensor], pose: Pose, stamp_s: float, *,
+              dynamic: Sequence[DynamicObject] | None = None,
+              odometry: Pose | None = None) -> list[Scan]:
+    """One scan of each sensor from robot ``pose`` (e.g. a robot's front and rear laser).
+
+    The same scans as ``[s.scan_at(pose, stamp_s, dynamic=dynamic) for s in sensors]``
+    (each sensor draws its noise from its own RNG, in this order; the same floats), but
+    sensors on the same floor geometry with the same beams are cast in one kernel call and
+    the dynamic objects are prepared once. ``dynamic=None`` uses each sensor's own objects;
+    ``odometry`` is stamped on every scan (the robot's encoder pose).
+    """
+    if dynamic is None:
+        scans = [s.scan_at(pose, stamp_s) for s in sensors]
+        if odometry is None:
+            return scans
+        return [dataclasses.replace(scan, odometry=odometry) for scan in scans]
+    circles, boxes = _dynamic_arrays(dynamic)
+    lead = sensors[0]
+    if all(s._static is lead._static and s.angles_rad is lead.angles_rad
+           and s.max_range_m == lead.max_range_m for s in sensors):
+        ranges, _hits = _cast_group(sensors, pose, circles, boxes)
+        rows = list(ranges)
+    else:
+        rows = [_cast_group([s], pose, circles, boxes)[0][0] for s in sensors]
+    return [sensor._scan(sensor._corrupt(row), pose, stamp_s, odometry)
+            for sensor, row in zip(sensors, rows, strict=True)]
+
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the cast kernel, outside any timed region."""
+    room = np.array([[-5, -5, 5, -5], [5, -5, 5, 5], [5, 5, -5, 5], [-5, 5, -5, -5]],
+                    dtype=np.float64)
+    sensor = SimulatedLaserSensor(segments=room, beams=3)
+    sensor.ranges_at(Pose(), dynamic=[Circle(1.0, 0.0), Box(-2.0, 0.0)], return_hits=True)
+
+
 # --------------------------------------------------------------------------- buildings
 
 
@@ -495,13 +809,33 @@ def _floor(building: Any, level: int) -> Any:
     return floor_geometry(building, level)
 
 
+_FLOOR_CACHE: dict[tuple[int, int], tuple[Any, tuple[np.ndarray, Any, Any]]] = {}
+
+
 def _building_segments(building: Any, level: int) -> tuple[np.ndarray, Any, Any]:
     """Beam-blocking segments, kinds and door numbers of ``level`` of ``building``.
 
     ``building`` is a Building or a path to one; floor lines (``SegmentKind.LINE``) are left
-    out since a beam passes over them.
+    out since a beam passes over them. For a Building object the (read-only) arrays are
+    shared by every sensor built on the same level, so they share one
+    :class:`_StaticGeometry` (one cast for a robot's two lasers).
     """
-    geo = _floor(building, level)
+    if isinstance(building, str | Path):
+        return _segments_of(_floor(building, level))
+    key = (id(building), level)
+    cached = _FLOOR_CACHE.get(key)
+    if cached is not None and cached[0] is building:
+        return cached[1]
+    arrays = _segments_of(_floor(building, level))
+    for array in arrays:
+        array.setflags(write=False)
+    if len(_FLOOR_CACHE) >= 64:
+        _FLOOR_CACHE.pop(next(iter(_FLOOR_CACHE)))
+    _FLOOR_CACHE[key] = (building, arrays)
+    return arrays
+
+
+def _segments_of(geo: Any) -> tuple[np.ndarray, Any, Any]:
     keep = np.asarray(geo.obstacles(), dtype=bool)
     return (
         np.asarray(geo.segments, dtype=np.float64)[keep],
@@ -555,3 +889,8 @@ def _sample_poses(sensor: SimulatedLaserSensor, building: Any, level: int) -> li
 def register_sensors() -> list[type[Sensor]]:
     """The simulated laser."""
     return [SimulatedLaserSensor]
+
+
+#: The simulator reaches the one-call cast through the sensor class it takes from the
+#: catalog (the executive never imports a plugin by name).
+SimulatedLaserSensor.scan_many = staticmethod(scan_many)  # type: ignore[attr-defined]

@@ -145,7 +145,18 @@ def test_beam_thresholds_equal_point_geometry(zone: Zone, seed: int, pose: Pose)
     x, y = geometry.project(ranges)
     with np.errstate(invalid="ignore"):
         by_threshold = (ranges >= lo) & (ranges <= hi)
-    np.testing.assert_array_equal(by_threshold, zone.contains(x, y))
+    inside = zone.contains(x, y)
+    # A point rounded onto the zone's edge (a beam grazing it) may fall either way: the
+    # two computations may differ there only.
+    for k in np.flatnonzero(by_threshold != inside):
+        assert _on_the_edge(zone, float(x[k]), float(y[k])), (k, x[k], y[k])
+
+
+def _on_the_edge(zone: Zone, x: float, y: float, eps: float = 1e-9) -> bool:
+    """Points within ``eps`` of ``(x, y)`` lie both inside and outside the zone."""
+    near = [(x + dx, y + dy) for dx in (-eps, 0.0, eps) for dy in (-eps, 0.0, eps)]
+    got = zone.contains(np.array([p[0] for p in near]), np.array([p[1] for p in near]))
+    return bool(got.any() and not got.all())
 
 
 def _scene(seed: int, m: int) -> np.ndarray:
