@@ -19,7 +19,12 @@ from executive.datatypes import Pose, ZoneState
 from executive.errors import ConfigError, UserError
 from executive.logs import configure_logging
 from executive.pluginmanager import load_catalog
-from plugins.sensors.carmen_log import CarmenLogSensor, clean_ranges, flaser_angles
+from plugins.sensors.carmen_log import (
+    NO_RETURN_CODES_M,
+    CarmenLogSensor,
+    clean_ranges,
+    flaser_angles,
+)
 
 HERE = Path(__file__).resolve()
 BROKEN = HERE.parents[1] / "data" / "laser" / "broken.log"
@@ -204,7 +209,10 @@ def test_registered_as_carmen() -> None:
 
 @settings(max_examples=50, deadline=None)
 @given(
-    st.lists(st.floats(0.01, 49.9), min_size=1, max_size=400),
+    # real ranges: not the SICK "no return" codes (32.767 m ...), which read back as inf
+    st.lists(st.floats(0.01, 49.9).filter(
+        lambda r: all(abs(r - code) >= 5e-4 for code in NO_RETURN_CODES_M)),
+        min_size=1, max_size=400),
     st.lists(st.floats(-100, 100), min_size=6, max_size=6),
     st.floats(0, 1e6),
 )
