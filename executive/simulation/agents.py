@@ -27,7 +27,7 @@ import py_trees
 import structlog
 from py_trees.common import Status
 
-from executive.datatypes import MotionCommand, Pose
+from executive.datatypes import MotionCommand, Pose, wrap_angle
 from executive.spatialdb.model import Place
 
 log = structlog.get_logger()
@@ -143,6 +143,10 @@ class ExecutiveAgent:
         #: Distance between the estimated and the true position after each localized cycle
         #: (metres; cycles while layer III is lost or on another floor are left out).
         self.pose_errors_m: list[float] = []
+        #: The heading error (radians, wrapped) of the same cycles.
+        self.heading_errors_rad: list[float] = []
+        #: ``(floor, x_m, y_m)`` of the estimated pose every half metre (for the plots).
+        self.estimated_path: list[tuple[int, float, float]] = []
         self.task: Task | None = None
         self.tree: py_trees.behaviour.Behaviour | None = None
         self._events: list[AgentEvent] = []
@@ -308,6 +312,12 @@ class ExecutiveAgent:
             return
         error = math.hypot(state.pose.x_m - truth.x_m, state.pose.y_m - truth.y_m)
         self.pose_errors_m.append(error)
+        self.heading_errors_rad.append(wrap_angle(state.pose.yaw_rad - truth.yaw_rad))
+        last = self.estimated_path[-1] if self.estimated_path else None
+        if (last is None or last[0] != state.floor
+                or math.hypot(state.pose.x_m - last[1], state.pose.y_m - last[2]) >= 0.5):
+            self.estimated_path.append((state.floor, round(state.pose.x_m, 3),
+                                        round(state.pose.y_m, 3)))
 
     def _staff(self, now_s: float) -> None:
         """The people who load and unload the robot at the pickup and delivery places."""

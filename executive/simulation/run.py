@@ -57,6 +57,8 @@ CHARGE_BELOW = 0.3
 #: Below this charge a robot hands a job it has not picked up yet over and goes to charge.
 HAND_OVER_BELOW = 0.15
 STUCK_S = 120.0
+#: The label suffix of a robot's estimated path on the plots.
+ESTIMATED = "(estimated)"
 RETRY_DELAY_S = 120.0
 BLOCK_S = 900.0
 CAPACITY_KG = 200.0
@@ -831,16 +833,23 @@ class Simulation:
 
 
 def pose_error_figures(agents: Any) -> dict[str, float | None]:
-    """``pose_err_p95_m`` / ``pose_err_max_m`` over every localized cycle of every robot.
+    """``pose_err_p95_m`` / ``pose_err_max_m`` and ``heading_err_p95_deg`` /
+    ``heading_err_max_deg`` over every localized cycle of every robot.
 
     ``None`` when no robot ran with a layer III localizer (the dead-reckoning matcher).
     """
     errors = [e for a in agents for e in getattr(a, "pose_errors_m", ())]
+    headings = np.degrees(np.abs([e for a in agents for e in getattr(a, "heading_errors_rad",
+                                                                        ())]))
     if not errors:
-        return {"pose_err_p95_m": None, "pose_err_max_m": None}
+        return {"pose_err_p95_m": None, "pose_err_max_m": None, "heading_err_p95_deg": None,
+                "heading_err_max_deg": None}
     return {
         "pose_err_p95_m": round(float(np.percentile(errors, 95)), 4),
         "pose_err_max_m": round(float(max(errors)), 4),
+        "heading_err_p95_deg": round(float(np.percentile(headings, 95)), 3)
+        if len(headings) else None,
+        "heading_err_max_deg": round(float(headings.max()), 3) if len(headings) else None,
     }
 
 
@@ -944,8 +953,12 @@ def run_simulation(
         report = sim.run(progress=progress)
     files = ["events.jsonl"]
     if plots:
-        written = write_plots(sim.building, out,
-                              paths={n: r.path for n, r in sim.world.robots.items()},
+        paths = {n: r.path for n, r in sim.world.robots.items()}
+        for agent in sim.agents:  # layer III's idea of the way, beside the truth
+            estimated = getattr(agent, "estimated_path", None)
+            if estimated:
+                paths[f"{agent.name} {ESTIMATED}"] = estimated
+        written = write_plots(sim.building, out, paths=paths,
                               markers=sim.markers(), catalog=sim.catalog)
         files += [str(p.relative_to(out)) for p in written]
     report["files"] = ["report.json", *files]

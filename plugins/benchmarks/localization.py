@@ -20,8 +20,12 @@ Figures (the issue's contract):
   of the observed against the expected features, as the localizer calls it once per cycle)
   over every cycle of the rides, interleaved with layers I and II as in the executive.
 
-The night-patrol scenario of the simulator is not measured here: its robots still set their
-state from raw odometry (see docs/localization.md, "Integration").
+- ``night_patrol_pose_err_p95_m`` / ``night_patrol_pose_err_max_m`` /
+  ``night_patrol_heading_err_p95_deg``: the same, over every localized cycle of the shipped
+  night-patrol scenario (``missions/scenarios/night_patrol.yaml``: one robot, three rounds
+  over three floors with elevator rides and fire doors, 1 cm range noise, the simulated
+  encoders), run by the simulator with the robot's own executive (``quick``: its first
+  20 minutes); ``night_patrol_visits`` counts the checkpoint visits.
 """
 
 from __future__ import annotations
@@ -216,7 +220,33 @@ class LocalizationBenchmark(Benchmark):
         figures.update(survey_figures(building, corridors=(0,) if quick else (0, 1, 3, 4, 13),
                                       catalog=catalog))
         figures["matcher_step_ms"] = 1e3 * float(np.mean(timings)) if timings else math.nan
+        figures.update(night_patrol_figures(catalog=catalog, quick=quick))
         return figures
+
+
+def night_patrol_figures(*, catalog: Any, quick: bool = False) -> dict[str, float]:
+    """Pose and heading errors of layer III over the night-patrol scenario (see above)."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from executive.simulation.run import Simulation, pose_error_figures
+    from executive.simulation.scenario import load_scenario
+
+    root = Path(__file__).resolve().parents[2]
+    scenario = load_scenario(root / "missions" / "scenarios" / "night_patrol.yaml")
+    if quick:
+        scenario = replace(scenario, duration_s=1200.0)
+    sim = Simulation(scenario, catalog=catalog)
+    report = sim.run()
+    errors = pose_error_figures(sim.agents)
+    visits = sum(len(v) for v in sim.server.visits.values())
+    return {
+        "night_patrol_pose_err_p95_m": float(errors["pose_err_p95_m"] or math.nan),
+        "night_patrol_pose_err_max_m": float(errors["pose_err_max_m"] or math.nan),
+        "night_patrol_heading_err_p95_deg": float(errors["heading_err_p95_deg"] or math.nan),
+        "night_patrol_visits": float(visits),
+        "night_patrol_jobs_failed": float(report["jobs"]["failed"]),
+    }
 
 
 @hookimpl

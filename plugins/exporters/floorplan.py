@@ -134,7 +134,10 @@ def draw_floor(
             label="charger",
         )
     for label, path in paths_on_level(overlays, geometry.level).items():
-        ax.plot(path[:, 0], path[:, 1], linewidth=1.2, label=label)
+        # an estimated path (layer III's belief) is drawn dashed over the true one
+        estimated = label.endswith("(estimated)")
+        ax.plot(path[:, 0], path[:, 1], linewidth=0.8 if estimated else 1.2,
+                linestyle="--" if estimated else "-", label=label)
     for marker in markers_on_level(overlays, geometry.level):
         colour, symbol = MARKER_STYLE.get(str(marker.get("kind")), ("#000000", "o"))
         ax.plot(marker["x_m"], marker["y_m"], symbol, color=colour, markersize=5)

@@ -37,6 +37,9 @@ def test_a_robot_delivers_along_a_corridor_with_its_executive(executive_catalog)
     assert agent.pose_errors_m and len(agent.pose_errors_m) <= report["cycles"]
     assert report["pose_err_max_m"] == round(max(agent.pose_errors_m), 4)
     assert 0.0 <= report["pose_err_p95_m"] <= report["pose_err_max_m"] < 0.3
+    assert len(agent.heading_errors_rad) == len(agent.pose_errors_m)
+    assert 0.0 <= report["heading_err_p95_deg"] <= report["heading_err_max_deg"] < 5.0
+    assert agent.estimated_path and agent.estimated_path[0][0] == 0  # (floor, x, y) kept
 
 
 def test_same_seed_same_events_with_the_executive(tmp_path, executive_catalog) -> None:  # type: ignore[no-untyped-def]
@@ -76,6 +79,9 @@ def test_simulate_command_writes_the_run_folder(tmp_path, monkeypatch, executive
     assert report["seed"] == 3 and report["jobs"]["submitted"] == 1
     assert (out / "events.jsonl").stat().st_size > 0
     assert sorted(p.name for p in (out / "plots").glob("*.png"))
+    # the estimated path is drawn beside the true one
+    gnuplot = "".join(p.read_text(encoding="utf-8") for p in (out / "gnuplot").glob("*"))
+    assert "ariadne-1 (estimated)" in gnuplot
 
 
 def test_simulate_command_refuses_a_bad_scenario(tmp_path) -> None:  # type: ignore[no-untyped-def]
