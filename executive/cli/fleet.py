@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from executive.errors import ConfigError, UserError
+
+if TYPE_CHECKING:
+    from executive.fleet.robot import HardwareConfig
 
 
 def _schedules(folder: Path | None) -> list:
@@ -87,7 +90,7 @@ def robot(
     building: Annotated[Path, typer.Option("--building", help="Building folder.")] = Path(
         "buildings/robobench"),
     start: Annotated[str, typer.Option(
-        "--start", help="Simulation: the place the robot starts at (or 'charger').")
+        "--start", help="The place the robot starts at (or 'charger').")
                      ] = "charger",
     speed: Annotated[float, typer.Option(
         "--speed", help="Simulation: simulated seconds per wall second.")] = 1.0,
@@ -100,11 +103,24 @@ def robot(
         "--manufacturer", help="VDA 5050 manufacturer (topic part).")] = "ariadne",
     state_rate_hz: Annotated[float, typer.Option(
         "--state-rate-hz", help="state / visualization messages per wall second.")] = 2.0,
+    rear_scanner: Annotated[str | None, typer.Option(
+        "--rear-scanner", help="Real hardware: the rear SICK LMS serial port.")] = None,
+    drive_port: Annotated[str | None, typer.Option(
+        "--drive-port", help="Real hardware: the motor controller's serial port.")] = None,
+    drive_baud: Annotated[int | None, typer.Option(
+        "--drive-baud", help="Real hardware: the motor controller's baud rate.")] = None,
+    robot_config: Annotated[Path | None, typer.Option(
+        "--robot-config", help="Real hardware: robot config YAML (drive:, scanner:, "
+                               "front_mount:, rear_mount:).")] = None,
+    drive_option: Annotated[list[str] | None, typer.Option(
+        "--drive-option", help="Real hardware: a drive option KEY=VALUE (repeatable; "
+                               "overrides the robot config).")] = None,
 ) -> None:
     """Run the executive on a robot speaking VDA 5050 over MQTT (--sim or --scanner PORT)."""
     import signal
     import threading
 
+    from executive.errors import SensorError
     from executive.fleet.bus import MqttBus
     from executive.fleet.robot import RobotProcess
     from executive.spatialdb import load_building
@@ -117,21 +133,53 @@ def robot(
         raise UserError(f"--speed {speed} must be positive")
     if not 0.0 <= battery <= 1.0:
         raise UserError(f"--battery {battery} is not a fraction in 0..1")
+    hardware = None
+    if sim:
+        if rear_scanner or drive_port or drive_baud or robot_config or drive_option:
+            raise UserError("--rear-scanner, --drive-port, --drive-baud, --robot-config and "
+                            "--drive-option are for real hardware (--scanner PORT)")
+    else:
+        hardware = _hardware_config(robot_config, drive_port, drive_baud, drive_option or [])
     bus = MqttBus(broker, client_id=f"ariadne-robot-{manufacturer}-{serial}")
-    process = RobotProcess(serial=serial, bus=bus, building=load_building(building), sim=sim,
-                           scanner=scanner, drive=drive, start=start, speed=speed,
-                           battery=battery, people_per_floor=people, seed=seed,
-                           manufacturer=manufacturer, state_rate_hz=state_rate_hz)
+    try:
+        process = RobotProcess(
+            serial=serial, bus=bus, building=load_building(building), sim=sim,
+            scanner=scanner, drive=drive, start=start, speed=speed, battery=battery,
+            people_per_floor=people, seed=seed, manufacturer=manufacturer,
+            state_rate_hz=state_rate_hz, rear_scanner=rear_scanner, hardware=hardware)
+    except SensorError as error:  # a port missing, a device silent: the user's setup
+        raise UserError(str(error)) from None
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     typer.echo(f"ariadne robot {serial}: mqtt {broker} ({'sim' if sim else scanner}, "
                f"speed {speed:g})", err=True)
     try:
         process.run_forever(stop)
-    except ConnectionError as error:
+    except (ConnectionError, SensorError) as error:
         raise UserError(str(error)) from None
     except KeyboardInterrupt:
         pass
     finally:
         if bus.connected:
             process.disconnect()
+        process.close()
+
+
+def _hardware_config(path: Path | None, port: str | None, baud: int | None,
+                     options: list[str]) -> HardwareConfig:
+    """The robot config of ``path`` with the drive options given on the command line."""
+    import yaml
+
+    from executive.fleet.robot import HardwareConfig, load_hardware_config
+
+    config = load_hardware_config(path) if path is not None else HardwareConfig()
+    extra: dict[str, object] = {}
+    for item in options:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise UserError(f"--drive-option {item!r} is not KEY=VALUE")
+        try:
+            extra[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            extra[key.strip()] = text
+    return config.with_drive(**extra, port=port, baud=baud)

@@ -14,7 +14,6 @@ import structlog
 from structlog.testing import capture_logs
 
 from executive.datatypes import JobState
-from executive.errors import NotBuiltError
 from executive.fleet import vda5050
 from executive.fleet.bus import InProcessBus
 from executive.fleet.dispatch import FleetDispatcher
@@ -261,12 +260,6 @@ def test_network_device_bus_without_a_twin_reads_the_controllers(building):  # t
     assert net.elevator_state(30).state == "stuck"
     assert net.door_state(3) == "unknown"
     assert net.charger_state().contact is False
-
-
-def test_real_hardware_without_a_drive_plugin_is_not_built(building):  # type: ignore[no-untyped-def]
-    with pytest.raises(NotBuiltError, match="drive"):
-        RobotProcess(serial="r1", bus=InProcessBus(), building=building, sim=False,
-                     scanner="/dev/ttyUSB0")
 
 
 def test_robot_command_needs_a_broker():  # type: ignore[no-untyped-def]

@@ -1,0 +1,1 @@
+"""Real drive plugins: differential-drive bases on serial motor controllers."""
