@@ -27,6 +27,8 @@ APPROACH_M = 1.5  # stop this far before an automatic door and request it
 LINE_TOLERANCE_M = 0.1  # the guide line in front of an elevator is this narrow (about)
 #: Out of an elevator the robot drives this far off the wall of the hall before it turns.
 EXIT_CLEARANCE_M = 1.0
+#: A door this much further than APPROACH_M away counts as reached for its request.
+DOOR_REACH_M = 0.2
 #: How close to the middle of the cabin the robot stops (m).
 CABIN_TOLERANCE_M = 0.15
 
@@ -276,6 +278,23 @@ class RouteFollower:
         self.ctx.drive_to(leg.corridor, target, self._advice(leg.corridor),
                           tolerance_m=self.tolerance_m)
 
+    def _at_door(self, run: _LegRun) -> bool:
+        """The next door of the leg is within :data:`APPROACH_M` (and a little) of the robot,
+        wherever its approach point is: a door close to a junction is requested from the
+        junction (the closed leaf would stop the robot before it reaches the point)."""
+        if not run.doors or self.ctx.building is None:
+            return False
+        number = _door_number(run.doors[0])
+        found = find_door(self.ctx, number) if number is not None else None
+        if found is None:
+            return False
+        corridor, centre_m, _ = found
+        x, y = self.ctx.building.corridor(corridor).to_global(centre_m, 0.0)
+        pose = self.ctx.state.pose
+        return (self.ctx.state.floor == self.ctx.building.level_of(
+                    self.ctx.building.corridor(corridor))
+                and math.hypot(pose.x_m - x, pose.y_m - y) <= APPROACH_M + DOOR_REACH_M)
+
     def step(self) -> Status:
         """Advance; SUCCESS at the goal, FAILURE if a door or elevator fails."""
         if self.run is None:
@@ -292,7 +311,7 @@ class RouteFollower:
                     return self._next_leg()
                 self._drive(run)
             return Status.RUNNING
-        if not self.ctx.target.reached(self.ctx.state):
+        if not (self.ctx.target.reached(self.ctx.state) or self._at_door(run)):
             return Status.RUNNING
         if run.doors:
             action = run.doors.pop(0)
