@@ -74,7 +74,7 @@ from executive.errors import (
 from executive.fleet import vda5050
 from executive.fleet.bus import MessageBus
 from executive.fleet.vdarobot import DEVICE_PREFIX, device_topic
-from executive.simulation.agents import ExecutiveAgent, _route_planner, failure_reason
+from executive.simulation.agents import ExecutiveAgent, failure_reason, route_planner_for
 
 if TYPE_CHECKING:
     from executive.interfaces import Sensor
@@ -617,7 +617,7 @@ class HardwareAgent(ExecutiveAgent):
         self.locator = CorridorLocator(building,
                                        penalty=lambda c: 0.0 if c.is_elevator else 1.0)
         self.context = RobotContext(clock=clock, devices=devices, building=building,
-                                    topology=self.topology, plan_route=_route_planner(catalog),
+                                    topology=self.topology, plan_route=route_planner_for(catalog),
                                     robot=name)
         self.context.events.listeners.append(self._on_event)
         if matcher is None:

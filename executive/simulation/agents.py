@@ -129,7 +129,7 @@ class ExecutiveAgent:
         self.bus = SimDeviceBus(world, name, clock)
         self.context = RobotContext(clock=clock, devices=self.bus, building=world.building,
                                     topology=self.topology,
-                                    plan_route=_route_planner(catalog, blockages),
+                                    plan_route=route_planner_for(catalog, blockages),
                                     robot=name)
         self.context.events.listeners.append(self._on_event)
         idle = py_trees.behaviours.Success(name="idle")
@@ -396,7 +396,7 @@ class Blockages:
                 frozenset(d for d, t in self.doors.items() if t > now_s))
 
 
-def _route_planner(catalog: Any, blockages: Blockages | None = None, *,
+def route_planner_for(catalog: Any, blockages: Blockages | None = None, *,
                    route_planner: str = "time-weighted", local_planner: str = "corridor") -> Any:
     """The context's ``plan_route`` from the catalog's route and local planners.
 
