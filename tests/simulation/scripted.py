@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 from executive.errors import PlanningError
-from executive.simulation.agents import AgentEvent, Task, _route_planner
+from executive.simulation.agents import AgentEvent, Task, route_planner_for
 from executive.simulation.world import place_pose
 from executive.spatialdb import Topology
 from executive.spatialdb.model import Place
@@ -29,7 +29,7 @@ class ScriptedAgent:
         self.robot = world.robots[name]
         self.topology = getattr(world, "topology", None) or Topology.from_building(world.building)
         world.topology = self.topology
-        self._plan = _route_planner(catalog, blockages)
+        self._plan = route_planner_for(catalog, blockages)
         self.task: Task | None = None
         self.fail_jobs = fail_jobs if fail_jobs is not None else {}  # shared by the fleet
         self._events: list[AgentEvent] = []
