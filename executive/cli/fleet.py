@@ -16,7 +16,7 @@ import typer
 from executive.errors import ConfigError, UserError
 
 if TYPE_CHECKING:
-    from executive.fleet.robot import HardwareConfig
+    from executive.fleet.hardware import HardwareConfig
 
 
 def _schedules(folder: Path | None) -> list:
@@ -170,7 +170,7 @@ def _hardware_config(path: Path | None, port: str | None, baud: int | None,
     """The robot config of ``path`` with the drive options given on the command line."""
     import yaml
 
-    from executive.fleet.robot import HardwareConfig, load_hardware_config
+    from executive.fleet.hardware import HardwareConfig, load_hardware_config
 
     config = load_hardware_config(path) if path is not None else HardwareConfig()
     extra: dict[str, object] = {}

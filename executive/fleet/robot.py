@@ -24,16 +24,14 @@
   their physical twins, moved only once the controller on the bus has answered ``open`` /
   ``arrived``. The executive cycle runs every 1/16 s of a :class:`~executive.simclock.SimClock`
   paced at ``speed`` simulated seconds per wall second;
-* real hardware (``scanner=PORT``): :class:`HardwareAgent` runs the same executive and
-  mission trees on the ``sick_lms`` sensor on that port (and ``rear_scanner``), each read in
-  its own thread, and on the real drive plugin named by ``drive`` (``register_drives``;
-  default: the only one not named ``sim_*``), configured by a :class:`HardwareConfig`
-  (:func:`load_hardware_config`). A cycle runs per front scan, fed that scan (and the
-  latest rear one) with the drive's integrated encoder odometry; the pose starts at
-  ``start`` and is layer III's estimate from then on; time is the wall clock. No simulated
-  object is built. A scanner or drive failure (silent, garbage, gone) stops the drive,
-  fails the order, publishes a FATAL ``hardwareFailure`` state and raises the
-  :class:`~executive.errors.SensorError` out of :meth:`RobotProcess.step`;
+* real hardware (``scanner=PORT``): the agent is a
+  :class:`~executive.fleet.hardware.HardwareAgent` (see :mod:`executive.fleet.hardware`:
+  the same executive and mission trees on the ``sick_lms`` scanners and a real drive
+  plugin, configured by a :class:`~executive.fleet.hardware.HardwareConfig`; no simulated
+  object is built). A cycle runs per front scan and time is the wall clock. A scanner or
+  drive failure (silent, garbage, gone) stops the drive, fails the order, publishes a
+  FATAL ``hardwareFailure`` state and raises the :class:`~executive.errors.SensorError`
+  out of :meth:`RobotProcess.step`;
 * ``state`` (position from the robot's own estimate, driving, battery, errors, action
   states, order progress: ``lastNodeId`` / ``lastNodeSequenceId``, ``nodeStates`` /
   ``edgeStates``) and ``visualization`` go out at ``state_rate_hz`` of the wall clock;
@@ -41,43 +39,32 @@
   ``startPause`` / ``stopPause`` hold and resume the executive.
 
 Bus callbacks only queue what they parsed; the executive, the world and the reports run in
-the thread of :meth:`RobotProcess.run` (or of the caller of :meth:`RobotProcess.step`).
+the thread of :meth:`RobotProcess.run_forever` (or of the caller of :meth:`RobotProcess.step`).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import inspect
 import math
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import structlog
-from py_trees.common import Status
 
 from executive.context import ChargerState, DoorState, ElevatorState
-from executive.datatypes import MotionCommand, Pose, Scan, Secret
-from executive.errors import (
-    ConfigError,
-    NotBuiltError,
-    PlanningError,
-    PluginError,
-    SensorError,
-    UserError,
-)
+from executive.datatypes import MotionCommand, Secret
+from executive.errors import PlanningError, SensorError, UserError
 from executive.fleet import vda5050
 from executive.fleet.bus import MessageBus
+from executive.fleet.hardware import HardwareConfig, open_hardware_agent
 from executive.fleet.vdarobot import DEVICE_PREFIX, device_topic
-from executive.simulation.agents import ExecutiveAgent, failure_reason, route_planner_for
+from executive.simulation.agents import ExecutiveAgent
 
 if TYPE_CHECKING:
-    from executive.interfaces import Sensor
     from executive.spatialdb import Building
 
 log = structlog.get_logger()
@@ -362,419 +349,6 @@ def _edges(payload: dict[str, Any]) -> list[tuple[str, int]]:
                   key=lambda e: e[1])
 
 
-# --------------------------------------------------------------------------- real hardware
-
-#: Mounting poses of the two scanners in the robot frame (the simulated robot's too).
-FRONT_MOUNT = Pose(0.4, 0.0, 0.0)
-REAR_MOUNT = Pose(-0.4, 0.0, math.pi)
-#: The battery is read at most this often (s): one controller exchange (the payload switch
-#: is read every busy cycle).
-GAUGE_PERIOD_S = 1.0
-
-
-@dataclass(frozen=True)
-class HardwareConfig:
-    """What the real-hardware path needs besides the ports: a robot config file's content.
-
-    ``drive`` holds the options of the drive plugin (for ``roboteq``: ``port``, ``baud``,
-    ``wheel_base_m``, ``wheel_radius_m``, ``counts_per_rev``, ``gear_ratio``, ...),
-    ``scanner`` the options of both ``sick_lms`` sensors (``baud``, ``unit``,
-    ``resolution_deg``, ``timeout_s``, ...), ``front_mount`` / ``rear_mount`` where the
-    scanners sit on the robot. ``source`` names the file (for error messages) and
-    ``lines`` the line of each top-level and ``drive.`` / ``scanner.`` key in it.
-    """
-
-    drive: Mapping[str, Any] = field(default_factory=dict)
-    scanner: Mapping[str, Any] = field(default_factory=dict)
-    front_mount: Pose = FRONT_MOUNT
-    rear_mount: Pose = REAR_MOUNT
-    source: str = "<options>"
-    lines: Mapping[str, tuple[int, int]] = field(default_factory=dict)
-
-    def with_drive(self, **options: Any) -> HardwareConfig:
-        """A copy whose drive options are overridden by the given (non-``None``) ones."""
-        given = {k: v for k, v in options.items() if v is not None}
-        return dataclasses.replace(self, drive={**self.drive, **given})
-
-    def error(self, message: str, key: str | None = None) -> ConfigError:
-        """A :class:`ConfigError` at ``key``'s place in the robot config."""
-        line, column = self.lines.get(key or "", (None, None))
-        return ConfigError(message, path=self.source, line=line, column=column)
-
-
-def load_hardware_config(path: str | Path) -> HardwareConfig:
-    """Read a robot config (YAML): ``drive:``, ``scanner:`` mappings, ``front_mount`` /
-    ``rear_mount`` as ``{x_m, y_m, yaw_deg}``. Every problem is a :class:`ConfigError` with
-    its line and column."""
-    import yaml
-
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read the robot config: {exc.strerror}", path=path) from None
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise ConfigError(f"not YAML: {getattr(exc, 'problem', exc)}", path=path,
-                          line=mark.line + 1 if mark else None,
-                          column=mark.column + 1 if mark else None) from None
-    if root is None:
-        return HardwareConfig(source=str(path))
-    lines: dict[str, tuple[int, int]] = {}
-
-    def at(node: Any) -> dict[str, Any]:
-        return {"path": path, "line": node.start_mark.line + 1,
-                "column": node.start_mark.column + 1}
-
-    if not isinstance(root, yaml.MappingNode):
-        raise ConfigError("a robot config is a mapping (drive:, scanner:, ...)", **at(root))
-    values: dict[str, Any] = {}
-    for key_node, value_node in root.value:
-        key = key_node.value
-        lines[key] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
-        if key not in ("drive", "scanner", "front_mount", "rear_mount"):
-            raise ConfigError(f"unknown key {key!r} (drive, scanner, front_mount, "
-                              "rear_mount)", **at(key_node))
-        if not isinstance(value_node, yaml.MappingNode):
-            raise ConfigError(f"{key} must be a mapping", **at(value_node))
-        for sub_key, _ in value_node.value:
-            lines[f"{key}.{sub_key.value}"] = (sub_key.start_mark.line + 1,
-                                               sub_key.start_mark.column + 1)
-        values[key] = (value_node, yaml.safe_load(yaml.serialize(value_node)))
-    mounts: dict[str, Pose] = {}
-    for key in ("front_mount", "rear_mount"):
-        if key not in values:
-            continue
-        node, raw = values[key]
-        unknown = set(raw) - {"x_m", "y_m", "yaw_deg"}
-        if unknown or not all(isinstance(v, int | float) for v in raw.values()):
-            raise ConfigError(f"{key} takes numbers x_m, y_m, yaw_deg", **at(node))
-        mounts[key] = Pose(float(raw.get("x_m", 0.0)), float(raw.get("y_m", 0.0)),
-                           math.radians(float(raw.get("yaw_deg", 0.0))))
-    return HardwareConfig(drive=values.get("drive", (None, {}))[1],
-                          scanner=values.get("scanner", (None, {}))[1],
-                          front_mount=mounts.get("front_mount", FRONT_MOUNT),
-                          rear_mount=mounts.get("rear_mount", REAR_MOUNT),
-                          source=str(path), lines=lines)
-
-
-def _build_plugin(cls: Any, options: Mapping[str, Any], config: HardwareConfig,
-                  section: str) -> Any:
-    """``cls(**options)``; unknown or missing options are errors at their config place."""
-    parameters = inspect.signature(cls).parameters
-    accepted = {n for n, p in parameters.items() if p.kind is p.KEYWORD_ONLY}
-    for key in options:
-        if key not in accepted:
-            raise config.error(f"{cls.name} takes no option {key!r} (options: "
-                               f"{', '.join(sorted(accepted))})", f"{section}.{key}")
-    missing = [n for n in sorted(accepted) if n not in options
-               and parameters[n].default is inspect.Parameter.empty]
-    if missing:
-        raise config.error(f"{cls.name} needs {', '.join(missing)} (in the {section}: "
-                           "mapping of the robot config, or on the command line)", section)
-    try:
-        return cls(**options)
-    except ConfigError as exc:
-        raise config.error(exc.message, section) from None
-
-
-class _Gauge:
-    """The battery as the robot process reads it (``charge`` in [0, 1])."""
-
-    def __init__(self, charge: float = 1.0) -> None:
-        self.charge = charge
-
-    @property
-    def empty(self) -> bool:
-        """No charge left: the robot stops (reported ``dead``)."""
-        return self.charge <= 0.0
-
-
-@dataclass
-class HardwareRobot:
-    """The real robot as the agent and the reports see it: its drive and battery gauge.
-
-    It cannot dock (no charger on the network) and has no optical line sensor.
-    """
-
-    drive: Any
-    battery: _Gauge = field(default_factory=_Gauge)
-    alive: bool = True
-    docked: bool = False
-    charging: bool = False
-
-
-class ScanReader:
-    """Reads one scanner in its own thread and keeps its latest scan.
-
-    The scanner is opened by :meth:`start` in the caller's thread (so a missing port is
-    raised there); a :class:`~executive.errors.SensorError` of the stream is kept and
-    raised by the next :meth:`next` / :meth:`latest`.
-    """
-
-    def __init__(self, sensor: Sensor, *, label: str) -> None:
-        self.sensor = sensor
-        self.label = label
-        self._cond = threading.Condition()
-        self._scan: Scan | None = None
-        self._seq = 0
-        self._error: SensorError | None = None
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def start(self) -> ScanReader:
-        """Open the scanner and start reading; returns self."""
-        self.sensor.open()
-        self._thread = threading.Thread(target=self._run, name=f"scan-{self.label}",
-                                        daemon=True)
-        self._thread.start()
-        return self
-
-    def _run(self) -> None:
-        try:
-            for scan in self.sensor.scans():
-                with self._cond:
-                    self._scan, self._seq = scan, self._seq + 1
-                    self._cond.notify_all()
-                if self._stop.is_set():
-                    return
-        except SensorError as error:
-            with self._cond:
-                self._error = error
-                self._cond.notify_all()
-
-    def next(self, after: int, timeout_s: float) -> tuple[int, Scan]:
-        """The first scan newer than number ``after``: ``(its number, scan)``; waits for it."""
-        deadline = time.monotonic() + timeout_s
-        with self._cond:
-            while self._seq <= after and self._error is None:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise SensorError(f"no scan from the {self.label} scanner within "
-                                      f"{timeout_s:g} s")
-                self._cond.wait(left)
-            if self._error is not None:
-                raise self._error
-            assert self._scan is not None
-            return self._seq, self._scan
-
-    def latest(self) -> Scan | None:
-        """The newest scan (``None`` before the first)."""
-        with self._cond:
-            if self._error is not None:
-                raise self._error
-            return self._scan
-
-    def close(self) -> None:
-        """Stop reading and close the scanner (idempotent)."""
-        self._stop.set()
-        if self._thread is not None:
-            timeout_s = float(getattr(self.sensor, "timeout_s", 1.0))
-            self._thread.join(timeout=timeout_s + 1.0)
-            self._thread = None
-        self.sensor.close()
-
-
-class HardwareAgent(ExecutiveAgent):
-    """The executive on a real robot: real scans, the drive's odometry, the wall clock.
-
-    The mission trees, task handling and events are the simulated agent's
-    (:class:`~executive.simulation.agents.ExecutiveAgent`); what differs is where the
-    robot's senses come from. :meth:`sense` (once per cycle, also while idle or paused)
-    waits for the next front scan, takes the latest rear one, integrates the drive's
-    odometry delta into the odometry pose (floor frame, from ``start``) and, every
-    :data:`GAUGE_PERIOD_S`, reads the battery; :meth:`step` runs the executive on what was
-    sensed and sends the command to the drive. The payload is the drive's payload switch
-    (``payload_present()``; without one, nothing tells the robot it was loaded). The floor
-    changes when the car of the elevator the robot stands in reports its doors open at a
-    stop. Scans get the labels ``front`` / ``rear`` and the mounting poses of the config.
-    """
-
-    def __init__(self, *, name: str, building: Building, clock: Any, catalog: Any,
-                 drive: Any, scanners: Sequence[tuple[Sensor, Pose]], start: Pose,
-                 devices: Any, extractor: str = "roco", matcher: str | None = None) -> None:
-        import py_trees
-
-        from executive.context import RobotContext
-        from executive.cycle import Executive
-        from executive.datalayer import DataLayer
-        from executive.spatialdb import Topology
-        from executive.spatialdb.locate import CorridorLocator
-
-        if not scanners:
-            raise UserError("the real-hardware robot needs a front scanner")
-        self.name = name
-        self.world = None
-        self.clock = clock
-        self.catalog = catalog
-        self.building = building
-        self.robot = HardwareRobot(drive=drive)
-        self.namespace = f"/{name}"
-        self.topology = Topology.from_building(building)
-        self.bus = None  # type: ignore[assignment]  # no twin: the controllers' replies decide
-        self.locator = CorridorLocator(building,
-                                       penalty=lambda c: 0.0 if c.is_elevator else 1.0)
-        self.context = RobotContext(clock=clock, devices=devices, building=building,
-                                    topology=self.topology, plan_route=route_planner_for(catalog),
-                                    robot=name)
-        self.context.events.listeners.append(self._on_event)
-        if matcher is None:
-            matcher = "fuzzy" if "fuzzy" in catalog.registry("matcher") else "dead_reckoning"
-        self.executive = Executive(
-            context=self.context, tree=py_trees.behaviours.Success(name="idle"),
-            data_layer=DataLayer.for_sensor(scanners[0][0].metadata), extractor=extractor,
-            matcher=matcher, namespace=self.namespace, catalog=catalog)
-        self._localized = getattr(self.executive, "localizer", None) is not None
-        self.pose_errors_m: list[float] = []  # no ground truth on a real robot
-        self.task = None
-        self.tree = None
-        self._events = []
-        self._service_since_s = None
-        self._picked = False
-        self._dead_reported = False
-        self._next_cycle_s = -math.inf
-        self._mounts = [mount for _, mount in scanners]
-        self._readers = [ScanReader(sensor, label=label)
-                         for (sensor, _), label in zip(scanners, ("front", "rear"), strict=False)]
-        self._seq = 0
-        self._gauged_s = -math.inf
-        #: The dead-reckoned pose (floor frame), integrated from the drive's odometry.
-        self.odometry_pose = start
-        #: This cycle's scans (set by :meth:`sense`).
-        self.scans: list[Scan] = []
-        state = self.context.state
-        state.pose, state.floor = start, start.floor
-        found = self.locator.locate(start)
-        if found is not None:
-            state.corridor, state.along_m, state.lateral_m = found
-
-    # ----------------------------------------------------------------- lifecycle
-
-    def open(self) -> None:
-        """Open the drive, then start every scanner; on a failure close what was opened."""
-        self._warm_up()
-        try:
-            self.robot.drive.open()
-            for reader in self._readers:
-                reader.start()
-            self._gauge(self.clock.now_s())
-        except BaseException:
-            self.close()
-            raise
-
-    def _warm_up(self) -> None:
-        """Run layers I and II once on a synthetic corridor scan before the hardware starts:
-        a JIT-compiled extractor compiles now, not in the first cycle with the scanners
-        streaming and the drive's watchdog running."""
-        import numpy as np
-
-        from executive.datalayer import DataLayer
-
-        meta = self._readers[0].sensor.metadata
-        angles = np.linspace(-meta.fov_rad / 2.0, meta.fov_rad / 2.0, meta.beams)
-        sin = np.abs(np.sin(angles))
-        with np.errstate(divide="ignore"):
-            ranges = np.minimum(np.where(sin > 1e-6, 1.0 / sin, np.inf), meta.max_range_m)
-        scan = Scan(stamp_s=0.0, ranges_m=ranges, angles_rad=angles,
-                    max_range_m=meta.max_range_m, sensor_pose=self._mounts[0])
-        started = time.monotonic()
-        self.executive.extractor.extract(DataLayer().process(scan))
-        log.info("executive_warmed_up", layer="fleet", robot=self.name,
-                 seconds=round(time.monotonic() - started, 3))
-
-    def close(self) -> None:
-        """Stop the scanners' threads, close them and the drive (idempotent)."""
-        for reader in self._readers:
-            try:
-                reader.close()
-            except SensorError as error:
-                log.warning("scanner_close_failed", layer="fleet", robot=self.name,
-                            scanner=reader.label, reason=str(error))
-        self.robot.drive.close()
-
-    def halt(self) -> None:
-        """The safe state after a failure: the drive's emergency stop (best effort)."""
-        self.robot.drive.stop()
-
-    # ----------------------------------------------------------------- the cycle
-
-    def sense(self) -> None:
-        """Wait for the next front scan; read the rear scan, the encoders and the gauges."""
-        front = self._readers[0]
-        timeout_s = 2.0 * float(getattr(front.sensor, "timeout_s", 0.5))
-        self._seq, scan = front.next(self._seq, timeout_s)
-        self.odometry_pose = self.odometry_pose.compose(self.robot.drive.odometry())
-        odometry = self.odometry_pose
-        raw = [scan] + [r.latest() for r in self._readers[1:]]
-        self.scans = [dataclasses.replace(s, sensor=label, sensor_pose=mount,
-                                          odometry=odometry)
-                      for s, label, mount in zip(raw, ("front", "rear"), self._mounts,
-                                                 strict=False) if s is not None]
-        self._gauge(self.clock.now_s())
-
-    def _gauge(self, now_s: float) -> None:
-        if now_s - self._gauged_s < GAUGE_PERIOD_S:
-            return
-        self._gauged_s = now_s
-        reading = getattr(self.robot.drive, "battery_fraction", None)
-        if reading is not None:
-            self.robot.battery.charge = float(reading())
-
-    def step(self, now_s: float, dt_s: float) -> list[Any]:
-        """One executive cycle on the sensed scans (when busy); returns what happened."""
-        if not self.alive or self.task is None:
-            return super().step(now_s, dt_s)  # dead or idle: no world is touched
-        self._update_state()
-        command = self.executive.step(self.scans, now_s)
-        self.robot.drive.send(command)
-        assert self.tree is not None
-        if self.tree.status == Status.SUCCESS:
-            self._succeeded(now_s)
-        elif self.tree.status == Status.FAILURE:
-            self._finish("failed", now_s, reason=failure_reason(self.tree))
-        return self.drain()
-
-    def _update_state(self) -> None:
-        """Battery, payload switch, floor (from the elevator), and the pose without layer III."""
-        state = self.context.state
-        state.battery_fraction = float(self.robot.battery.charge)
-        state.line_seen = False  # no optical line sensor
-        present = getattr(self.robot.drive, "payload_present", lambda: None)()
-        if present is not None:
-            job = self.task.job if self.task is not None else None
-            state.payload = (state.payload or str(job)) if present else None
-        self._floor_from_elevator()
-        if self._localized and self.executive.cycles > 0:
-            return
-        odometry = self.odometry_pose
-        pose = Pose(odometry.x_m, odometry.y_m, odometry.yaw_rad, state.floor)
-        state.pose = pose
-        target = self.context.target.corridor if self.context.target.active else None
-        found = self.locator.locate(pose, prefer=target)
-        if found is not None:
-            state.corridor, state.along_m, state.lateral_m = found
-
-    def _floor_from_elevator(self) -> None:
-        state, building = self.context.state, self.building
-        if state.corridor is None or not building.has_corridor(state.corridor):
-            return
-        corridor = building.corridor(state.corridor)
-        if not corridor.is_elevator:
-            return
-        cabin = self.context.devices.elevator_state(state.corridor)
-        levels = building.stop_levels(corridor)
-        if cabin.doors_open and 0 <= cabin.stop < len(levels):
-            state.floor = int(levels[cabin.stop])
-
-    def _staff(self, now_s: float) -> None:
-        """Nobody simulated loads a real robot: the payload switch tells."""
-
-    def _record_pose_error(self) -> None:
-        """No ground truth on a real robot."""
-
-
 # --------------------------------------------------------------------------- the robot
 
 
@@ -785,8 +359,9 @@ class RobotProcess:
     ``battery`` fraction, ``people_per_floor`` people, ``seed``); ``scanner=PORT`` selects
     the real-hardware path: the front scanner on ``PORT``, the rear one on
     ``rear_scanner``, the drive plugin ``drive`` configured by ``hardware``
-    (:class:`HardwareConfig`), the pose starting at place ``start``; the ports are opened
-    here (a missing one raises :class:`~executive.errors.SensorError`) and released by
+    (:class:`~executive.fleet.hardware.HardwareConfig`), the pose starting at place
+    ``start``; the ports are opened here (:func:`~executive.fleet.hardware.open_hardware_agent`;
+    a missing one raises :class:`~executive.errors.SensorError`) and released by
     :meth:`close`. ``clock`` is the simulation clock (default: a
     :class:`~executive.simclock.SimClock` at the time of day, paced at ``speed``; on
     hardware the :class:`~executive.simclock.WallClock`); ``wall`` times the ``state``
@@ -845,8 +420,10 @@ class RobotProcess:
             self.world: Any = None
             self.clock = clock or WallClock()
             self.devices = NetworkDeviceBus(bus=bus, serial=serial, building=building)
-            self.agent: Any = self._hardware(scanner, drive, rear=rear_scanner,
-                                             config=hardware or HardwareConfig(), start=start)
+            self.agent: Any = open_hardware_agent(
+                serial=serial, building=building, catalog=catalog, clock=self.clock,
+                devices=self.devices, scanner=scanner, rear_scanner=rear_scanner,
+                drive=drive, config=hardware, start=start)
             return
         from executive.simclock import SimClock
 
@@ -857,53 +434,6 @@ class RobotProcess:
         self.agent.context.devices = self.devices
 
     # ----------------------------------------------------------------- construction
-
-    def _hardware(self, scanner: str, drive: str | None, *, rear: str | None,
-                  config: HardwareConfig, start: str) -> HardwareAgent:
-        """The real-hardware agent: ``sick_lms`` on ``scanner`` (and ``rear``), a real drive
-        plugin configured by ``config``, the pose at place ``start``; opened."""
-        from executive.simulation.world import robot_poses
-
-        sensor_cls = self.catalog.get("sensor", "sick_lms")
-        drives = self.catalog.registry("drive").names()
-        real = [d for d in drives if not d.startswith("sim_")]
-        if drive is None and not real:
-            raise NotBuiltError(
-                f"ariadne robot --scanner {scanner}: no real drive plugin is registered "
-                f"(register_drives offers only {', '.join(drives) or 'nothing'}); the "
-                "real-hardware path needs a motor-controller Drive plugin with odometry, "
-                "named by --drive")
-        if drive is None and len(real) > 1:
-            raise UserError(f"several real drive plugins ({', '.join(real)}): name one "
-                            "with --drive")
-        name = drive or real[0]
-        if name.startswith("sim_"):
-            raise UserError(f"--drive {name} is a simulated drive; use --sim")
-        try:
-            cls = self.catalog.get("drive", name)
-        except PluginError as error:
-            raise UserError(f"--drive {name}: {error}") from None
-        if not hasattr(cls, "odometry"):
-            raise NotBuiltError(f"drive plugin {name!r} reports no odometry: the robot "
-                                "process needs it to locate itself on real hardware")
-        try:
-            pose = robot_poses(self.building, [self.serial], [start])[self.serial]
-        except (PlanningError, ValueError) as error:
-            raise UserError(f"--start {start}: {error}") from None
-        base = _build_plugin(cls, config.drive, config, "drive")
-        ports = [(scanner, config.front_mount)]
-        if rear is not None:
-            ports.append((rear, config.rear_mount))
-        scanners = [(_build_plugin(sensor_cls, {**config.scanner, "port": port,
-                                                "clock": self.clock.now_s}, config, "scanner"),
-                     mount) for port, mount in ports]
-        agent = HardwareAgent(name=self.serial, building=self.building, clock=self.clock,
-                              catalog=self.catalog, drive=base, scanners=scanners,
-                              start=pose, devices=self.devices)
-        agent.open()
-        log.info("robot_hardware_opened", layer="fleet", robot=self.serial, drive=name,
-                 scanners=len(scanners), start=start)
-        return agent
 
     def close(self) -> None:
         """Release the hardware (stop the drive, close the ports); nothing in simulation."""
@@ -1212,12 +742,10 @@ class RobotProcess:
                 last = run.order.nodes[run.node]
                 last_id, last_seq = last.node_id, last.sequence_id
             if not run.done:
-                node_states = [{"nodeId": n.node_id, "sequenceId": n.sequence_id,
-                                "released": True} for n in run.order.nodes[run.node + 1:]]
+                node_states = vda5050.node_states(run.order.nodes[run.node + 1:])
                 edge_states = [{"edgeId": e, "sequenceId": s, "released": True}
                                for e, s in run.edges if s > last_seq]
-            actions = [{"actionId": aid, "actionType": kind, "actionStatus": status}
-                       for aid, (kind, status) in run.states.items()]
+            actions = vda5050.action_states(run.states)
         return vda5050.RobotStateReport(
             order_id=run.order.order_id if run else "",
             order_update_id=run.order.order_update_id if run else 0,

@@ -331,6 +331,18 @@ class RobotStateReport:
     velocity_mps: float = 0.0
 
 
+def node_states(nodes: Iterable[OrderNode]) -> list[dict[str, Any]]:
+    """The ``nodeStates`` entries of ``nodes`` (the order's nodes still ahead; all released)."""
+    return [{"nodeId": n.node_id, "sequenceId": n.sequence_id, "released": True}
+            for n in nodes]
+
+
+def action_states(states: Mapping[str, Sequence[str]]) -> list[dict[str, Any]]:
+    """The ``actionStates`` entries of ``{actionId: (actionType, actionStatus)}``."""
+    return [{"actionId": aid, "actionType": kind, "actionStatus": status}
+            for aid, (kind, status) in states.items()]
+
+
 def _position(report: RobotStateReport) -> dict[str, Any]:
     yaw = math.atan2(math.sin(report.yaw_rad), math.cos(report.yaw_rad))
     return {"x": float(report.x_m or 0.0), "y": float(report.y_m or 0.0), "theta": yaw,

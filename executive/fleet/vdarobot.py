@@ -274,10 +274,8 @@ class KinematicVdaRobot:
                 driving=self._speed_now > 0, paused=self.paused, x_m=self.x_m, y_m=self.y_m,
                 yaw_rad=self.yaw_rad, floor=self.floor, battery_charge=self.battery,
                 charging=False,
-                node_states=[{"nodeId": n.node_id, "sequenceId": n.sequence_id,
-                              "released": True} for n in left],
-                action_states=[{"actionId": aid, "actionType": kind, "actionStatus": status}
-                               for aid, (kind, status) in self._action_states.items()],
+                node_states=vda5050.node_states(left),
+                action_states=vda5050.action_states(self._action_states),
                 errors=list(self.errors), velocity_mps=self._speed_now)
 
     def publish_state(self) -> dict[str, Any]:

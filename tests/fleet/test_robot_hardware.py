@@ -20,14 +20,14 @@ from executive.errors import ConfigError, NotBuiltError, SensorError, UserError
 from executive.fleet import vda5050
 from executive.fleet.bus import InProcessBus
 from executive.fleet.dispatch import FleetDispatcher
-from executive.fleet.jobstore import JobStore
-from executive.fleet.robot import (
+from executive.fleet.hardware import (
     FRONT_MOUNT,
     REAR_MOUNT,
     HardwareConfig,
-    RobotProcess,
     load_hardware_config,
 )
+from executive.fleet.jobstore import JobStore
+from executive.fleet.robot import RobotProcess
 from executive.pluginmanager import load_catalog, make_catalog
 from executive.simulation.world import robot_poses
 from plugins.drives.roboteq_emulator import RoboteqEmulator
@@ -317,3 +317,42 @@ def test_the_robot_command_ends_in_one_line_when_the_controller_goes_silent(brok
     assert len(lines) == 1 and "silent" in lines[0], stderr
     assert "Traceback" not in stderr
     assert states[-1]["errors"][0]["errorType"] == "hardwareFailure"
+
+
+# --------------------------------------------------------------------------- the agent's shape
+
+
+def test_the_hardware_agent_replaces_exactly_the_methods_it_documents():  # type: ignore[no-untyped-def]
+    import inspect
+
+    from executive.fleet.hardware import HardwareAgent
+    from executive.simulation.agents import ExecutiveAgent
+
+    def methods(cls: type) -> set[str]:
+        return {n for n, v in vars(cls).items() if inspect.isfunction(v) or isinstance(v, property)}
+
+    assert methods(HardwareAgent) & methods(ExecutiveAgent) == HardwareAgent.REPLACED
+
+
+def test_the_hardware_agent_sets_every_attribute_the_simulated_agent_sets(building):  # type: ignore[no-untyped-def]
+    """``HardwareAgent.__init__`` does not call the simulated agent's: whatever that sets, the
+    inherited methods may read, so the hardware agent must set it too (no port is opened)."""
+    from executive.fleet.hardware import HardwareAgent
+    from executive.simclock import SimClock, WallClock
+    from executive.simulation.agents import ExecutiveAgent
+    from executive.simulation.world import World
+
+    catalog = load_catalog()
+    pose = robot_poses(building, ["r1"], [START])["r1"]
+    world = World(building=building, robots={"r1": (pose, 1.0)}, seed=0, catalog=catalog)
+    simulated = ExecutiveAgent(name="r1", world=world, clock=SimClock(start_s=0.0),
+                               catalog=catalog)
+    clock = WallClock()
+    scanner = catalog.get("sensor", "sick_lms")(port="/dev/no-such-scanner", clock=clock.now_s)
+    drive = catalog.get("drive", "roboteq")(port="/dev/no-such-controller", **GEOMETRY)
+    hardware = HardwareAgent(name="r1", building=building, clock=clock, catalog=catalog,
+                             drive=drive, scanners=[(scanner, FRONT_MOUNT)], start=pose,
+                             devices=simulated.bus)
+    assert set(vars(simulated)) - set(vars(hardware)) == set()
+    assert hardware.world is None and hardware.pose_errors_m == []
+    assert hardware.context.state.corridor == 0 and not hardware.busy
