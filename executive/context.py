@@ -298,6 +298,8 @@ class NavigationTarget:
     active: bool = False
     tolerance_m: float = 0.3
     lateral_m: float | None = None
+    #: Drive there backwards (out of an elevator cabin the robot entered nose first).
+    reverse: bool = False
 
     def reached(self, state: RobotState) -> bool:
         """Whether the robot is at the target (same corridor, within the tolerance)."""
@@ -427,16 +429,17 @@ class RobotContext:
 
     def drive_to(self, corridor: int, along_m: float,
                  advice: tuple[FuzzyStateVariable, ...] = (), *, tolerance_m: float = 0.3,
-                 lateral_m: float | None = None) -> None:
+                 lateral_m: float | None = None, reverse: bool = False) -> None:
         """Set the navigation target and let the navigator drive there (to ``lateral_m``
-        across the corridor too, when given)."""
-        self.target = NavigationTarget(corridor, along_m, advice, True, tolerance_m, lateral_m)
+        across the corridor too, when given; backwards with ``reverse``)."""
+        self.target = NavigationTarget(corridor, along_m, advice, True, tolerance_m, lateral_m,
+                                       reverse)
 
     def hold(self) -> None:
         """Stop following the target (the navigator commands zero speed)."""
         t = self.target
         self.target = NavigationTarget(t.corridor, t.along_m, t.advice, False, t.tolerance_m,
-                                       t.lateral_m)
+                                       t.lateral_m, t.reverse)
 
 
 def catalog_route_planner(*, route_planner: str = "breadth-first",

@@ -22,6 +22,7 @@ caller keeps up to date from odometry.
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Sequence
 from typing import Any
 
@@ -72,6 +73,25 @@ BLOCKED_S = 3.0
 RECOVER_S = 2.0
 RECOVER_SPEED_MPS = 0.15
 RECOVER_TURN_RADPS = 0.25
+#: A robot that had to back off twice within YIELD_WINDOW_S backs off twice as far and then
+#: waits before it drives on (another robot may be in its way and wants the room): the wait
+#: is YIELD_S plus up to YIELD_SPREAD_S depending on the robot's name, so two robots blocking
+#: each other do not start again at the same moment.
+YIELD_WINDOW_S = 60.0
+YIELD_S = 4.0
+YIELD_SPREAD_S = 8.0
+#: Commanded slower than this (and hardly turning) with a target ahead, the robot is
+#: held up by something in its way: blocked.
+STALLED_MPS = 0.02
+STALLED_RADPS = 0.1
+#: Turning where the body's turning circle is not clear, the robot creeps forward on an arc.
+ARC_SPEED_MPS = 0.1
+#: A target to be reached backwards is backed to while it lies within this angle of the
+#: robot's rear (rad), turning at most REVERSE_TURN_RADPS.
+REVERSE_ALIGN_RAD = 1.2
+REVERSE_TURN_RADPS = 0.4
+#: A target this far round (rad) may be turned to either way.
+TURN_EITHER_RAD = 2.4
 BODY_HALF_LENGTH_M = 0.4
 BODY_HALF_WIDTH_M = 0.3
 RECOVER_REAR_M = 0.35
@@ -98,6 +118,31 @@ def _rear_clear(processed: Any) -> bool:
         behind = ((x <= -BODY_HALF_LENGTH_M + 0.05) & (x >= -BODY_HALF_LENGTH_M - RECOVER_REAR_M)
                   & (np.abs(y) <= BODY_HALF_WIDTH_M + 0.05))
     return not bool(behind.any())
+
+
+def _guarded(command: MotionCommand, processed: Any, protection: bool,
+             heading_error_rad: float | None = None) -> MotionCommand:
+    """The navigator's command checked against the points around the body: no backing up
+    into something behind; a turn on the spot where the body's turning circle is not clear
+    becomes backing out when the target lies behind and the rear is clear (out of an
+    elevator cabin), else a slow forward arc (when nothing is in the protection field
+    ahead), turning away from the nearest thing when the target lies behind (either way
+    round will do)."""
+    if command.v_mps < 0.0 and not _rear_clear(processed):
+        return MotionCommand(0.0, 0.0, command.stamp_s, "stopped")
+    if command.mode == "turning" and not _sweep_clear(processed):
+        behind = heading_error_rad is not None and abs(heading_error_rad) > TURN_EITHER_RAD
+        if behind and _rear_clear(processed):
+            # no room to turn (a cabin, a doorway) and the way lies behind: back out
+            return MotionCommand(-RECOVER_SPEED_MPS, 0.0, command.stamp_s, "backing_out")
+        if protection:
+            return command
+        omega = command.omega_radps
+        side = _nearest_side(processed)
+        if behind and side and math.copysign(1.0, omega) == side:
+            omega = -omega
+        return MotionCommand(ARC_SPEED_MPS, omega, command.stamp_s, "arc_turn")
+    return command
 
 
 def _sweep_clear(processed: Any) -> bool:
@@ -210,6 +255,12 @@ class Executive:
         self._recover_until_s = 0.0
         self._recover_turn = 0.0
         self._recover_speed = 0.0
+        self._recovered_at: list[float] = []
+        self._yielding = False
+        self._heading_error: float | None = None
+        self._yield_until_s = -math.inf
+        self._yield_s = YIELD_S + (zlib.crc32(context.robot.encode()) % 1000) / 1000.0 * (
+            YIELD_SPREAD_S)
         #: How many times the robot backed off (bumps and blocked protection fields).
         self.recoveries = 0
 
@@ -288,7 +339,8 @@ class Executive:
         if backing is not None:
             command = backing
         else:
-            command = self._navigate(features, verdict, protection, now_s)
+            command = _guarded(self._navigate(features, verdict, protection, now_s), processed,
+                               protection, self._heading_error)
         put("modes", ctx.machines.states())
         put("command", command)
         self.command = command
@@ -300,6 +352,9 @@ class Executive:
         """The drive mode follows the zones; the navigator drives towards the target."""
         ctx, state = self.context, self.context.state
         drive = ctx.machines.drive
+        backwards = ctx.target.active and ctx.target.reverse
+        if backwards:
+            protection = False  # the fields ahead do not guard backing; the rear check does
         if protection:
             drive.fire("stop")
         elif (drive.state == "stopped" and ctx.target.active
@@ -315,7 +370,15 @@ class Executive:
             # far off the band: head for it before driving on along the corridor
             heading_error = wrap_angle(heading_error + self._lateral_rad)
             self._lateral_rad = 0.0
+        self._heading_error = heading_error
         moving = target.active and drive.state in ("autonomous", "line_tracking")
+        if backwards and moving and heading_error is not None and math.isfinite(to_go):
+            rear_error = wrap_angle(heading_error - math.pi)
+            if abs(rear_error) < REVERSE_ALIGN_RAD:
+                # backing, the travel direction turns with the body: steer the rear
+                speed = min(RECOVER_SPEED_MPS, max(0.05, abs(to_go)))
+                omega = max(-REVERSE_TURN_RADPS, min(REVERSE_TURN_RADPS, rear_error))
+                return MotionCommand(-speed, omega, now_s, "reversing")
         command = self.navigator.command(features, verdict, distance_to_go_m=to_go,
                                          heading_error_rad=heading_error,
                                          advice=target.advice, now_s=now_s, active=moving)
@@ -347,9 +410,18 @@ class Executive:
                     not _sweep_clear(processed) if turning else not _rear_clear(processed)):
                 drive.fire("recovered")
                 self._blocked_since_s = None
+                if self._yielding:
+                    self._yield_until_s = now_s + self._yield_s
                 return None
             return MotionCommand(self._recover_speed, self._recover_turn, now_s, "recovering")
-        blocked = ctx.target.active and (state.bumper or protection)
+        if now_s < self._yield_until_s and ctx.target.active:
+            return MotionCommand(0.0, 0.0, now_s, "yielding")
+        last = self.command
+        # the navigator holding the robot still before something in its way (its speed
+        # rules stop for a near obstacle) counts as blocked too
+        stalled = (last.mode == "autonomous" and abs(last.v_mps) < STALLED_MPS
+                   and abs(last.omega_radps) < STALLED_RADPS)
+        blocked = ctx.target.active and (state.bumper or protection or stalled)
         if not blocked or drive.state == "teleoperated":
             self._blocked_since_s = None
             return None
@@ -370,7 +442,10 @@ class Executive:
         if not drive.fire("recover"):
             return None
         self.recoveries += 1
-        self._recover_until_s = now_s + RECOVER_S
+        self._recovered_at = [t for t in self._recovered_at if now_s - t < YIELD_WINDOW_S]
+        self._yielding = len(self._recovered_at) >= 1
+        self._recovered_at.append(now_s)
+        self._recover_until_s = now_s + RECOVER_S * (2.0 if self._yielding else 1.0)
         log.info("recovering", layer="executive", robot=ctx.robot, bumper=state.bumper,
                  protection=protection, backing=self._recover_speed < 0.0)
         return MotionCommand(self._recover_speed, self._recover_turn, now_s, "recovering")
@@ -503,9 +578,10 @@ class Executive:
                 loc.kidnap(floor=state.floor, odometry=odometry)
         estimate = loc.step([features], odometry, stamp_s=now_s)
         state.lost = estimate.lost
-        if not estimate.lost:
-            state.pose = estimate.pose
-            if estimate.corridor is not None:
-                state.corridor = estimate.corridor
-                state.along_m, state.lateral_m = estimate.along_m, estimate.lateral_m
+        # Lost, the localizer searches and dead-reckons on meanwhile: the robot drives on that
+        # (a frozen pose would steer it by where it was, not where it is).
+        state.pose = estimate.pose
+        if estimate.corridor is not None:
+            state.corridor = estimate.corridor
+            state.along_m, state.lateral_m = estimate.along_m, estimate.lateral_m
         return estimate

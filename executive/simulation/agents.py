@@ -43,7 +43,8 @@ class Task:
 
     ``kind`` is ``job`` (pick up at ``pickup``, deliver at ``delivery``), ``deliver`` (the
     item is already on board: only the delivery), ``visit`` (a patrol checkpoint at
-    ``delivery``) or ``charge``.
+    ``delivery``), ``charge``, or ``park`` (out of the way at the spot ``delivery``, standing
+    ``lateral_m`` off the centre line, while there is nothing to do).
     """
 
     kind: str
@@ -51,12 +52,14 @@ class Task:
     pickup: Place | None = None
     delivery: Place | None = None
     started_s: float = 0.0
+    lateral_m: float | None = None
 
 
 @dataclass
 class AgentEvent:
     """What a robot tells the mission server: ``picked_up``, ``delivered``, ``visited``,
-    ``failed`` (with ``reason``), ``charged``, ``incident`` (with ``reason``), ``dead``."""
+    ``failed`` (with ``reason``), ``charged``, ``parked``, ``incident`` (with ``reason``),
+    ``dead``."""
 
     kind: str
     robot: str
@@ -268,6 +271,11 @@ class ExecutiveAgent:
             assert task.delivery is not None
             children = [b("go_to", "to checkpoint", place=task.delivery.name),
                         b("report", "checkpoint", message="checkpoint visited")]
+        elif task.kind == "park":
+            assert task.delivery is not None
+            spot = task.delivery
+            children = [b("go_to", "to parking", place=spot.name, corridor=spot.corridor,
+                          along_m=spot.along_m, lateral_m=task.lateral_m, timeout_s=300.0)]
         elif task.kind == "charge":
             children = [b("dock", "dock", timeout_s=300.0), b("charge", "charge"),
                         b("undock", "undock")]
@@ -357,7 +365,7 @@ class ExecutiveAgent:
         task = self.task
         assert task is not None
         kind = {"job": "delivered", "deliver": "delivered", "visit": "visited",
-                "charge": "charged"}[task.kind]
+                "charge": "charged", "park": "parked"}[task.kind]
         self._finish(kind, now_s)
 
     def _finish(self, kind: str, now_s: float, *, reason: str | None = None) -> None:

@@ -48,7 +48,7 @@ from executive.simulation.faults import FaultBook, FaultInjector
 from executive.simulation.scenario import Scenario
 from executive.simulation.world import World, component_rng, robot_poses
 from executive.spatialdb import Building, Topology, load_building
-from executive.spatialdb.model import Place, PlaceError
+from executive.spatialdb.model import CorridorType, Place, PlaceError
 from executive.traveltime import TravelGraph, TravelModel
 
 log = structlog.get_logger()
@@ -57,6 +57,8 @@ CHARGE_BELOW = 0.3
 #: Below this charge a robot hands a job it has not picked up yet over and goes to charge.
 HAND_OVER_BELOW = 0.15
 STUCK_S = 120.0
+#: A robot whose layer III has been lost this long is taken out of service (s).
+LOST_S = 60.0
 #: The label suffix of a robot's estimated path on the plots.
 ESTIMATED = "(estimated)"
 RETRY_DELAY_S = 120.0
@@ -216,8 +218,11 @@ class MissionServer:
         max_attempts: int = 4,
         charger: bool = True,
         out_of_order: Callable[[str, int], bool] | None = None,
+        park: bool = True,
+        robot_pose: Callable[[str], Any] | None = None,
     ) -> None:
         self.building = building
+        self.robot_pose = robot_pose
         self.scheduler = scheduler
         self.faults = faults
         self.blockages = blockages
@@ -245,6 +250,12 @@ class MissionServer:
         self.charge_tries: Counter[str] = Counter()
         self.charge_retry_at: dict[str, float] = {}
         self._places: dict[str, Place | None] = {}
+        self._pickups: set[str] = set()
+        #: Where idle robots wait (see :func:`parking_spots`) and who is parked where.
+        self.parking = parking_spots(building) if park else []
+        self.parked: dict[str, str] = {}
+        #: Robots that must not get work (lost their pose); the simulation keeps it.
+        self.out_of_service: set[str] = set()
 
     # ----------------------------------------------------------------- jobs
 
@@ -286,10 +297,48 @@ class MissionServer:
     # ----------------------------------------------------------------- dispatch
 
     def dispatch(self, now_s: float, agents: Sequence[Any]) -> int:
-        """Start tasks on the free robots; return how many were started."""
+        """Start tasks on the free robots; return how many were started. Robots left with
+        nothing to do go to a parking spot out of the way."""
+        started = self._dispatch(now_s, agents)
+        self._park_idle(now_s, agents)
+        return started
+
+    def _park_idle(self, now_s: float, agents: Sequence[Any]) -> None:
+        """Send every idle robot standing in the way to the nearest free parking spot of its
+        floor (a robot at the charger stays there)."""
+        for agent in agents:
+            task = agent.task if agent.busy else None
+            if task is not None and task.kind != "park":
+                self.parked.pop(agent.name, None)
+        if not self.parking:
+            return
+        taken = set(self.parked.values())
+        for agent in agents:
+            if (not agent.alive or agent.busy or agent.name in self.parked
+                    or agent.name in self.out_of_service):
+                continue
+            pose = self.robot_pose(agent.name) if self.robot_pose is not None else None
+            if pose is None or self.robot_places(agent.name) == "<charger>":
+                continue
+            free = [p for p in self.parking if p.floor == pose.floor and p.name not in taken]
+            if not free:
+                continue
+            spot = min(free, key=lambda p: math.hypot(p.x_m - pose.x_m, p.y_m - pose.y_m))
+            self.parked[agent.name] = spot.name
+            taken.add(spot.name)
+            if math.hypot(spot.x_m - pose.x_m, spot.y_m - pose.y_m) < 0.5:
+                continue  # already there
+            place = Place(name=spot.name, corridor=spot.corridor, along_m=spot.along_m,
+                          floor=spot.floor)
+            agent.start(Task("park", None, None, place, lateral_m=spot.lateral_m), now_s)
+            log.info("robot_parking", layer="simulation", robot=agent.name, spot=spot.name)
+
+    def _dispatch(self, now_s: float, agents: Sequence[Any]) -> int:
         started = 0
-        self.fleet = {a.name for a in agents if a.alive}
-        free = [a for a in agents if a.alive and not a.busy]
+        self.fleet = {a.name for a in agents if a.alive and a.name not in self.out_of_service}
+        # a robot on its way to a parking spot is free for work
+        free = [a for a in agents if a.alive and a.name not in self.out_of_service and (
+            not a.busy or (a.task is not None and a.task.kind == "park"))]
         # A robot carrying an item delivers it first (custody stays with it).
         for agent in list(free):
             carried = [j for j, r in self.custody.items() if r == agent.name]
@@ -338,6 +387,12 @@ class MissionServer:
             self.fail(job_id, reason, now_s)
         by_name = {a.name: a for a in free}
         taken: set[str] = set()
+        # One robot at a time on its way to a pickup place (the post room, the kitchen):
+        # the next one is sent when the item is on board, so they do not queue in the
+        # corridor in front of the door, blocking each other.
+        self._pickups = {self.book.get(a.task.job).pickup for a in agents
+                         if a.busy and a.task is not None and a.task.kind == "job"
+                         and a.task.job is not None and not a.picked}
         for robot, stops in sorted(schedule.stops.items()):
             agent = by_name.get(robot)
             if agent is not None and self._start_first(agent, stops, taken, now_s):
@@ -362,13 +417,17 @@ class MissionServer:
                      now_s: float) -> bool:
         """Start the first pickup of ``stops`` that ``agent`` may take; True if one."""
         first = next((s for s in stops if s.job is not None and s.kind == "pickup"
-                      and s.job not in taken and self._may_take(s.job, agent.name)), None)
+                      and s.job not in taken and self._may_take(s.job, agent.name)
+                      and self.book.get(s.job).pickup not in self._pickups), None)
         if first is None:
             return False
         job = self.book.get(first.job)
         if job.state is not JobState.QUEUED:
             return False
         taken.add(job.id)
+        self.parked.pop(agent.name, None)
+        if self.kinds.get(job.id, "job") != "visit":
+            self._pickups.add(job.pickup)
         self.book.transition(job.id, JobState.ASSIGNED, at_s=now_s, robot=agent.name)
         kind = self.kinds.get(job.id, "job")
         if kind == "visit":
@@ -465,6 +524,8 @@ class MissionServer:
                 near: tuple[int, float, float] | None = None) -> None:
         job_id, robot = event.job, event.robot
         reason = event.reason or "mission failed"
+        if (event.data or {}).get("task") == "park":
+            return  # it waits where it is; the next dispatch may send it again
         if job_id is None:  # a charge task
             self.charge_tries[robot] += 1
             self.charge_retry_at[robot] = now_s + RETRY_DELAY_S
@@ -597,13 +658,15 @@ class Simulation:
                                     faults=self.faults, blockages=self.blockages,
                                     robot_places=self._robot_place,
                                     charger=self.world.charger is not None,
-                                    out_of_order=self._out_of_order)
+                                    out_of_order=self._out_of_order,
+                                    robot_pose=lambda name: self.world.robots[name].pose)
         factory = agent_factory or executive_agent_factory()
         self.agents = [factory(name=n, world=self.world, clock=self.clock, catalog=catalog,
                                blockages=self.blockages) for n in spec.names]
         self.dt_s = 1.0 / scenario.scan_rate_hz
         self._office_doors = _office_doors(self.building)
         self._progress_at: dict[str, tuple[float, float, float]] = {}
+        self._lost_since: dict[str, float] = {}
         self.wall_seconds = 0.0
 
     # ----------------------------------------------------------------- helpers
@@ -660,6 +723,31 @@ class Simulation:
         make no progress. True if a robot was stopped (the server should dispatch)."""
         stopped = False
         for agent in self.agents:
+            state = getattr(getattr(agent, "context", None), "state", None)
+            lost = bool(getattr(state, "lost", False)) and agent.alive
+            since = self._lost_since.setdefault(agent.name, now_s) if lost else None
+            if not lost:
+                self._lost_since.pop(agent.name, None)
+                if agent.name in self.server.out_of_service:
+                    self.server.out_of_service.discard(agent.name)
+                    log.info("robot_back_in_service", layer="simulation", robot=agent.name)
+            elif (since is not None and now_s - since >= LOST_S
+                  and agent.name not in self.server.out_of_service):
+                # a robot that does not know where it is must not carry jobs around: it
+                # stops and waits for help (or for its localizer to find the pose again)
+                self.server.out_of_service.add(agent.name)
+                log.warning("robot_out_of_service", layer="simulation", robot=agent.name,
+                            why="localization lost")
+                self.server.incidents.append(dict(self._where(agent.name),
+                                                  time=format_time(now_s), t_s=round(now_s, 3),
+                                                  robot=agent.name,
+                                                  what="pose lost: out of service"))
+                if agent.busy:
+                    agent.abort("localization lost", now_s)
+                    for event in agent.drain():
+                        self.server.handle(event, agent, now_s, self._where(agent.name))
+                stopped = True
+                continue
             if not agent.busy or not agent.alive:
                 self._progress_at.pop(agent.name, None)
                 continue
@@ -830,6 +918,53 @@ class Simulation:
             report["patrol"] = patrol_audit(self.scenario, server, incidents,
                                             checkpoints=list(dict.fromkeys(visits)))
         return report
+
+
+@dataclass(frozen=True)
+class ParkingSpot:
+    """Where an idle robot waits out of the way: in a hall, beside its wall."""
+
+    name: str
+    corridor: int
+    along_m: float
+    lateral_m: float
+    floor: int
+    x_m: float
+    y_m: float
+
+
+#: A parking spot keeps this far (m) from the hall's ends (where corridors open into it: a
+#: robot turning in or out needs the room) and its side wall (the robot's centre).
+PARK_END_M = 1.5
+PARK_WALL_M = 0.55
+#: ... and this far along from any branch opening in that wall (an elevator, a corridor),
+#: and from the charger.
+PARK_CLEAR_M = 1.4
+
+
+def parking_spots(building: Building) -> list[ParkingSpot]:
+    """The parking spots of a building: in every hall or junction at least 3 m wide, one at
+    each end beside each side wall, unless a branch (an elevator door, a corridor) opens in
+    that wall or the charger stands within :data:`PARK_CLEAR_M` of it."""
+    spots = []
+    for c in building.corridors:
+        if c.is_elevator or c.type == CorridorType.OFFICE or c.width_m < 3.0:
+            continue
+        level = building.level_of(c)
+        lateral = c.width_m / 2.0 - PARK_WALL_M
+        chargers = [e.centre_m for _side, e in c.elements() if e.is_charger]
+        end_m = min(PARK_END_M, c.length_m / 4.0)
+        for end, along in enumerate((end_m, c.length_m - end_m)):
+            for sign, side in ((-1.0, "R"), (1.0, "L")):
+                if any(abs(b[0] - along) < PARK_CLEAR_M and b[1] * sign > 0.5
+                       for b in c.branch_points):
+                    continue
+                if sign < 0 and any(abs(a - along) < PARK_CLEAR_M for a in chargers):
+                    continue
+                x, y = c.to_global(along, sign * lateral)
+                spots.append(ParkingSpot(f"parking {c.number}{side}{end}",
+                                         c.number, along, sign * lateral, level, x, y))
+    return spots
 
 
 def pose_error_figures(agents: Any) -> dict[str, float | None]:

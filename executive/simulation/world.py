@@ -42,7 +42,9 @@ log = structlog.get_logger()
 
 FRONT_MOUNT = Pose(0.4, 0.0, 0.0)
 REAR_MOUNT = Pose(-0.4, 0.0, math.pi)
-#: The robot's body (m): what may not overlap a wall (see :func:`footprint_hits`).
+#: A door passage stays a robot's while it is this close to the door (m).
+DOOR_HOLD_M = 4.0
+#: The robot's body (m): what may not overlap a wall (see :func:`footprint_depth`).
 BODY_LENGTH_M = 0.8
 BODY_WIDTH_M = 0.6
 
@@ -180,6 +182,8 @@ class World:
         #: ``(t_s, robot, floor, x_m, y_m, place)`` of every collision with a wall.
         self.collision_log: list[tuple[float, str, int, float, float, Any]] = []
         self._open_cache: dict[tuple[str, int], frozenset[int]] = {}
+        #: door number -> the robot passing it (see :meth:`SimDeviceBus.reserve_door`).
+        self.door_holders: dict[int, str] = {}
 
     # ----------------------------------------------------------------- construction
 
@@ -288,6 +292,15 @@ class World:
         if sensor.open_doors != opened:
             sensor.set_open_doors(opened)
         return sensor
+
+    def near_door(self, robot: str, number: int, distance_m: float) -> bool:
+        """Whether ``robot`` is alive and within ``distance_m`` of door ``number``."""
+        info, who = self.door_info.get(number), self.robots.get(robot)
+        if info is None or who is None or not who.alive:
+            return False
+        pose = who.pose
+        return pose.floor == info.floor and math.hypot(pose.x_m - info.x_m,
+                                                       pose.y_m - info.y_m) <= distance_m
 
     def dynamic_on(self, level: int, *, exclude: str | None = None) -> list[Any]:
         """People, blockers and the other robots (their drives' footprints) on ``level`` as
@@ -405,11 +418,23 @@ class World:
                      state=door.state)
 
     def _hold_doors(self, robot: SimRobot, now_s: float) -> None:
+        """A robot in a doorway keeps the door (or the car's doors at that stop) open."""
         pose = robot.pose
         for number, info in self.door_info.items():
             if (info.elevator is None and info.floor == pose.floor
                     and math.hypot(pose.x_m - info.x_m, pose.y_m - info.y_m) < 1.2):
                 self.doors[number].hold(now_s)
+        for number, car in self.elevators.items():
+            # the car's doorway: where its corridor starts (the stop's level)
+            x, y = self.building.corridor(number).to_global(0.0, 0.0)
+            level = car.stop_levels[car.stop] if 0 <= car.stop < len(car.stop_levels) else None
+            # the body (0.4 m either side of the centre) crosses the door line
+            # (only for the robot the doors opened for: a robot waiting in the way must
+            # not keep the car from serving the others)
+            boarding = car.rider == robot.name or car.can_board(robot.name, car.stop)
+            if (boarding and level == pose.floor
+                    and math.hypot(pose.x_m - x, pose.y_m - y) < 0.42):
+                car.hold(now_s)
 
     def _elevator(self, robot: SimRobot, now_s: float) -> None:
         """Board, ride (the floor changes when the doors open) and leave a car."""
@@ -524,6 +549,24 @@ class SimDeviceBus:
         if door is not None:
             door.request_open(code, self.clock.now_s(), robot=self.robot)
 
+    def reserve_door(self, number: int) -> bool:
+        """Claim the passage through door ``number`` for this robot (traffic control: one
+        robot in a doorway at a time). True when it is free, already this robot's, or held
+        by a robot that is no longer within :data:`DOOR_HOLD_M` of it (a dead robot, an
+        aborted passage)."""
+        holders = self.world.door_holders
+        holder = holders.get(number)
+        if holder is not None and holder != self.robot and self.world.near_door(
+                holder, number, DOOR_HOLD_M):
+            return False
+        holders[number] = self.robot
+        return True
+
+    def release_door(self, number: int) -> None:
+        """Give the passage through door ``number`` free (if this robot holds it)."""
+        if self.world.door_holders.get(number) == self.robot:
+            del self.world.door_holders[number]
+
     def door_state(self, number: int) -> DoorState:
         """``open``, ``closed``, ``jammed`` or ``unknown``."""
         door = self.world.doors.get(number)
@@ -551,7 +594,9 @@ class SimDeviceBus:
             car.select_floor(stop, code, self.clock.now_s(), robot=self.robot)
 
     def elevator_state(self, elevator: int) -> Any:
-        """``ElevatorState(stop, doors_open, state)`` of ``elevator``."""
+        """``ElevatorState(stop, doors_open, state)`` of ``elevator`` as this robot sees it:
+        the doors count as open for it only when it rides the car or may board it now (the
+        car is empty and it is first in line) — not while another robot is getting out."""
         from executive.context import ElevatorState
 
         car = self.world.elevators.get(elevator)
@@ -559,7 +604,8 @@ class SimDeviceBus:
             return ElevatorState(0, False, "stuck")
         state = {"open": "doors_open", "moving": "moving", "stuck": "stuck",
                  "out_of_service": "stuck"}.get(car.state, "idle")
-        return ElevatorState(car.stop, car.state == "open", state)
+        mine = car.rider == self.robot or car.can_board(self.robot, car.stop)
+        return ElevatorState(car.stop, car.state == "open" and mine, state)
 
     def charger_state(self) -> Any:
         """Contact and charging at the dock."""

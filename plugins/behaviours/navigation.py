@@ -21,14 +21,23 @@ from executive.errors import PlanningError
 from executive.hookspecs import hookimpl
 from executive.interfaces import BehaviourType
 from executive.missions.behaviour import ContextBehaviour, ContextBehaviourType
-from executive.spatialdb.model import CorridorType
+from executive.spatialdb.model import CorridorType, Place
 
 APPROACH_M = 1.5  # stop this far before an automatic door and request it
 LINE_TOLERANCE_M = 0.1  # the guide line in front of an elevator is this narrow (about)
 #: Out of an elevator the robot drives this far off the wall of the hall before it turns.
 EXIT_CLEARANCE_M = 1.0
+#: While passing, the robot asks the door again this often (s): it stays open while the
+#: robot is held up on its way through.
+RENEW_OPEN_S = 4.0
+#: How long a robot waits for another robot to clear a doorway before it gives up (s).
+WAIT_FOR_PASSAGE_S = 120.0
 #: A door this much further than APPROACH_M away counts as reached for its request.
 DOOR_REACH_M = 0.2
+#: A robot waits for a car this far along the hall from its guide line, this far off the
+#: wall (m).
+WAIT_BESIDE_M = 1.2
+BRANCH_WAIT_CLEARANCE_M = 0.7
 #: How close to the middle of the cabin the robot stops (m).
 CABIN_TOLERANCE_M = 0.15
 
@@ -73,31 +82,77 @@ class DoorPassage:
         self._deadline_s = 0.0
 
     def start(self) -> None:
-        """Fire ``request``, send the code to the door, hold before it."""
+        """Fire ``request``, hold before the door; once the passage is this robot's (a bus
+        with traffic control: ``reserve_door``), send the code to the door."""
         self.machine.fire("reset")
         self.machine.fire("request")
         self.ctx.hold()
+        self._requested = False
+        self._renew_s = math.inf
+        self._waiting_since_s: float | None = None
+        self._deadline_s = self.ctx.now_s() + self.timeout_s
+        self._request()
+
+    def _request(self) -> bool:
+        """Request the door open when the passage is free; True once requested."""
+        if self._requested:
+            return True
+        reserve = getattr(self.ctx.devices, "reserve_door", None)
+        if reserve is not None and not reserve(self.number):
+            # another robot is in the doorway: wait here; the door's time starts later
+            if self._waiting_since_s is None:
+                self._waiting_since_s = self.ctx.now_s()
+            self._deadline_s = self.ctx.now_s() + self.timeout_s
+            return False
         self.ctx.devices.request_door_open(self.number, self.code)
         self.machine.fire("requested")
-        self._deadline_s = self.ctx.now_s() + self.timeout_s
+        self._requested = True
+        return True
+
+    def release(self) -> None:
+        """Give the passage free (passed, failed, or interrupted)."""
+        release = getattr(self.ctx.devices, "release_door", None)
+        if release is not None:
+            release(self.number)
 
     def step(self) -> Status:
         """Poll the door; RUNNING while waiting or passing."""
+        status = self._step()
+        if status != Status.RUNNING:
+            self.release()
+        return status
+
+    def _step(self) -> Status:
+        if not self._request():
+            assert self._waiting_since_s is not None
+            if self.ctx.now_s() - self._waiting_since_s >= WAIT_FOR_PASSAGE_S:
+                self.machine.fire("timed_out")
+                self.ctx.emit("incident", "door passage kept busy", door=self.number)
+                return Status.FAILURE
+            return Status.RUNNING
         state = self.machine.state
         door = self.ctx.devices.door_state(self.number)
         if door == "jammed" and state in ("requesting", "waiting"):
             self.machine.fire("jammed")
             self.ctx.emit("incident", "door jammed", door=self.number)
             return Status.FAILURE
-        if self.ctx.now_s() >= self._deadline_s:
+        now = self.ctx.now_s()
+        if now >= self._deadline_s:
             self.machine.fire("timed_out")
-            self.ctx.emit("incident", "door did not open", door=self.number)
+            self.ctx.emit("incident", "door did not open" if state != "passing"
+                          else "door passage not completed", door=self.number)
             return Status.FAILURE
         if state == "waiting" and door == "open" and self.machine.fire("opened"):
             centred = (FuzzyStateVariable(Advice.CENTRE, 1.0, corridor=self.corridor),)
             self.ctx.drive_to(self.corridor, self.centre_m + self.direction * self.pass_m,
                               centred)
-        elif self.machine.state == "passing" and self.ctx.target.reached(self.ctx.state):
+            self._deadline_s = now + self.timeout_s  # the passage has its own time
+            self._renew_s = now + RENEW_OPEN_S
+        elif state == "passing" and now >= self._renew_s:
+            # held up on the way through (traffic in the doorway): keep the door open
+            self.ctx.devices.request_door_open(self.number, self.code)
+            self._renew_s = now + RENEW_OPEN_S
+        if self.machine.state == "passing" and self.ctx.target.reached(self.ctx.state):
             self.machine.fire("passed")
             return Status.SUCCESS
         return Status.RUNNING
@@ -126,12 +181,22 @@ class ElevatorRide:
         self.floor_code = cabin.code("floor", to_stop) if cabin is not None else None
         # where the guide line to the car starts: the car's branch in the corridor outside
         self.line_at: tuple[int, float] | None = None
+        self.wait_at: tuple[int, float, float] | None = None
         link = cabin.link(from_stop) if cabin is not None else None
         if link is not None and ctx.building is not None and ctx.building.has_corridor(
                 link.corridor):
             outside = ctx.building.corridor(link.corridor)
             if link.other_branch < len(outside.branch_points):
-                self.line_at = (outside.number, outside.branch_points[link.other_branch][0])
+                point = outside.branch_points[link.other_branch]
+                along, lateral = point[0], point[1]
+                self.line_at = (outside.number, along)
+                # wait for the car beside its guide line, not on it: whoever comes out
+                # backs out along the line
+                room = max(outside.width_m / 2.0 - BRANCH_WAIT_CLEARANCE_M, 0.0)
+                step = WAIT_BESIDE_M if along < outside.length_m / 2.0 else -WAIT_BESIDE_M
+                self.wait_at = (outside.number,
+                                min(max(along + step, 0.0), outside.length_m),
+                                max(-room, min(room, lateral)))
 
     def _phase(self) -> None:
         self._deadline_s = self.ctx.now_s() + self.timeout_s
@@ -142,12 +207,16 @@ class ElevatorRide:
         self.machine.fire("call")
         self._call()
 
-    def _approach(self) -> None:
-        """Drive onto the guide line in front of the car (hold when there is none)."""
+    def _approach(self, *, board: bool = False) -> None:
+        """Drive to the waiting place beside the car's guide line, or (``board``) onto the
+        line (hold when there is none)."""
         if self.line_at is None:
             self.ctx.hold()
-        else:
+        elif board or self.wait_at is None:
             self.ctx.drive_to(*self.line_at, tolerance_m=LINE_TOLERANCE_M)
+        else:
+            corridor, along, lateral = self.wait_at
+            self.ctx.drive_to(corridor, along, lateral_m=lateral)
 
     def _call(self) -> None:
         self._tries += 1
@@ -179,8 +248,10 @@ class ElevatorRide:
             m.fire("doors_opened")
             self._phase()
         elif state == "doors_open":
-            if not ctx.state.line_seen and not ctx.target.active:
-                self._approach()  # not on the line yet: find it
+            if not ctx.state.line_seen and (not ctx.target.active
+                                            or ctx.target.corridor != self.elevator
+                                            and ctx.target.lateral_m is not None):
+                self._approach(board=True)  # not on the line yet: find it
             ctx.machines.drive.fire("track_line")
             if m.fire("enter"):
                 # all of the body inside before the doors close: the cabin is hardly
@@ -196,8 +267,10 @@ class ElevatorRide:
         elif state == "riding" and cabin.stop == self.to_stop and cabin.doors_open:
             m.fire("doors_opened")
             m.fire("exit")
+            # out backwards: the car is hardly wider than the robot's turning circle
             ctx.drive_to(self.exit_corridor, self.exit_along_m,
-                         lateral_m=exit_lateral(ctx, self.exit_corridor, self.exit_along_m))
+                         lateral_m=exit_lateral(ctx, self.exit_corridor, self.exit_along_m),
+                         reverse=True)
             self._phase()
         elif state == "exiting" and ctx.target.reached(ctx.state):
             m.fire("exited")
@@ -223,10 +296,12 @@ class _LegRun:
 class RouteFollower:
     """Drives a planned route corridor by corridor, passing doors and riding elevators."""
 
-    def __init__(self, ctx: RobotContext, route: Route, *, tolerance_m: float = 0.3) -> None:
+    def __init__(self, ctx: RobotContext, route: Route, *, tolerance_m: float = 0.3,
+                 final_lateral_m: float | None = None) -> None:
         self.ctx = ctx
         self.route = route
         self.tolerance_m = tolerance_m
+        self.final_lateral_m = final_lateral_m
         self.legs = list(route.legs)
         self.index = -1
         self.run: _LegRun | None = None
@@ -273,10 +348,12 @@ class RouteFollower:
     def _drive(self, run: _LegRun) -> None:
         leg = run.leg
         target = leg.to_m
+        lateral = self.final_lateral_m if self.index == len(self.legs) - 1 else None
         if run.doors:
             target = run.doors[0].at_m  # the local planner puts it ahead of the door
+            lateral = None
         self.ctx.drive_to(leg.corridor, target, self._advice(leg.corridor),
-                          tolerance_m=self.tolerance_m)
+                          tolerance_m=self.tolerance_m, lateral_m=lateral)
 
     def _at_door(self, run: _LegRun) -> bool:
         """The next door of the leg is within :data:`APPROACH_M` (and a little) of the robot,
@@ -332,11 +409,17 @@ class RouteFollower:
 
 @dataclass(frozen=True)
 class GoToParameters:
-    """Parameters of ``go_to``."""
+    """Parameters of ``go_to``: a ``place`` name; or a spot given as ``corridor`` and
+    ``along_m``, which ``place`` then only names; ``lateral_m`` is where across the last
+    corridor to stop (offset from the centre line, left > 0; default: wherever the robot
+    drives along it)."""
 
     place: str
     timeout_s: float = 900.0
     tolerance_m: float = 0.3
+    corridor: int | None = None
+    along_m: float | None = None
+    lateral_m: float | None = None
 
 
 class GoToBehaviour(ContextBehaviour):
@@ -348,17 +431,33 @@ class GoToBehaviour(ContextBehaviour):
         self._error: str | None = None
         self._deadline_s = self.ctx.now_s() + float(self.value("timeout_s"))
         try:
-            place = self.ctx.find_place(str(self.value("place")))
+            place = self._place()
             route = self.ctx.plan_route(place)
             if not route.legs:
                 route = Route(corridors=(place.corridor,), floors=(place.floor,),
                               legs=(RouteLeg(place.corridor, self.ctx.state.along_m,
                                              place.along_m, place.floor),),
                               actions=route.actions, advice=route.advice)
+            lateral = self.value("lateral_m")
             self._follower = RouteFollower(self.ctx, route,
-                                           tolerance_m=float(self.value("tolerance_m")))
+                                           tolerance_m=float(self.value("tolerance_m")),
+                                           final_lateral_m=None if lateral is None
+                                           else float(lateral))
         except PlanningError as exc:
             self._error = str(exc)
+
+    def _place(self) -> Place:
+        """The place named, or the spot given by corridor and distance."""
+        corridor = self.value("corridor")
+        if corridor is None:
+            return self.ctx.find_place(str(self.value("place")))
+        building = self.ctx.building
+        if building is None or not building.has_corridor(int(corridor)):
+            raise PlanningError(f"go_to: no corridor {corridor}")
+        along = float(self.value("along_m") or 0.0)
+        name = str(self.value("place")) or f"corridor {corridor} at {along:.1f} m"
+        return Place(name=name, corridor=int(corridor), along_m=along,
+                     floor=building.level_of(building.corridor(int(corridor))))
 
     def update(self) -> Status:
         """Drive the route leg by leg."""
@@ -392,8 +491,11 @@ class GoToAction(ContextBehaviourType):
 
     @classmethod
     def check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
-        """Timeout and tolerance must be positive."""
-        return _positive(params, "timeout_s", "tolerance_m")
+        """Timeout and tolerance must be positive; a corridor comes with along_m."""
+        out = _positive(params, "timeout_s", "tolerance_m")
+        if params.get("corridor") is not None and params.get("along_m") is None:
+            out.append(("along_m", "needed with corridor"))
+        return out
 
 
 def _positive(params: dict[str, Any], *keys: str) -> list[tuple[str, str]]:

@@ -27,6 +27,9 @@ from executive.interfaces import Device
 log = structlog.get_logger()
 
 
+#: How long (s) the doors stay open after the light curtain last saw something.
+HOLD_S = 2.0
+
 class SimulatedElevator(Device):
     """A simulated elevator car with a call queue, door timings and one rider at a time."""
 
@@ -172,6 +175,15 @@ class SimulatedElevator(Device):
         self._set("idle", now_s)
 
     # ----------------------------------------------------------------- time
+
+    def hold(self, now_s: float) -> None:
+        """Something stands in the doorway (the light curtain): open doors stay open a
+        little longer, closing doors open again."""
+        if self.state == "open":
+            self._close_at_s = max(self._close_at_s, now_s + HOLD_S)
+        elif self.state == "closing":
+            self._close_at_s = now_s + HOLD_S + self.door_s
+            self._set("opening", now_s)
 
     def step(self, now_s: float, dt_s: float) -> None:
         """Advance the car: doors, travel, the queue."""
