@@ -175,6 +175,7 @@ def test_elevator_ride_with_fake_cabin(tmp_path, registry) -> None:
     hall = building.corridor(exit_target.corridor)
     # out of the car the robot first drives 1 m off the hall's wall, then turns
     assert exit_target.lateral_m is not None
+    assert exit_target.reverse  # out backwards: no room to turn in the car
     assert abs(exit_target.lateral_m) == hall.width_m / 2.0 - 1.0
     ctx.state.corridor, ctx.state.along_m, ctx.state.floor = (exit_target.corridor,
                                                                exit_target.along_m, 1)
