@@ -24,7 +24,8 @@ def _inside_by_sampling(segment: np.ndarray, pose: Pose) -> bool:
     y = segment[1] + t * (segment[3] - segment[1]) - pose.y_m
     c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
     u, v = x * c + y * s, -x * s + y * c
-    return bool(((np.abs(u) < BODY_LENGTH_M / 2 - 1e-3) & (np.abs(v) < BODY_WIDTH_M / 2 - 1e-3)).any())
+    inside = (np.abs(u) < BODY_LENGTH_M / 2 - 1e-3) & (np.abs(v) < BODY_WIDTH_M / 2 - 1e-3)
+    return bool(inside.any())
 
 
 @settings(max_examples=300, deadline=None)
