@@ -35,22 +35,29 @@ class CorridorLocator:
         # one table per floor, split once: locate runs several times per control cycle
         self._floors = {int(level): self._table[self._table[:, 0] == level]
                         for level in np.unique(self._table[:, 0])}
+        # and as plain floats: a floor has a handful of corridors, where numpy's per-call
+        # overhead costs more than the arithmetic (the same operations, the same results)
+        self._plain = {level: [tuple(float(v) for v in row) for row in rows]
+                       for level, rows in self._floors.items()}
 
     def locate(self, pose: Pose, *, prefer: int | None = None
                ) -> tuple[int, float, float] | None:
         """``(corridor, along_m, lateral_m)`` of the pose, ``None`` outside every corridor."""
-        on = self._floors.get(pose.floor)
-        if on is None:
+        rows = self._plain.get(pose.floor)
+        if rows is None:
             return None
-        dx, dy = pose.x_m - on[:, 2], pose.y_m - on[:, 3]
-        along = dx * on[:, 4] + dy * on[:, 5]
-        lateral = -dx * on[:, 5] + dy * on[:, 4]
-        inside = ((along >= -_MARGIN_M) & (along <= on[:, 6] + _MARGIN_M)
-                  & (np.abs(lateral) <= on[:, 7] / 2.0 + _MARGIN_M))
-        if not inside.any():
+        best: tuple[float, int, float, float] | None = None
+        for _level, number, ox, oy, c, s, length, width, penalty in rows:
+            dx, dy = pose.x_m - ox, pose.y_m - oy
+            along = dx * c + dy * s
+            lateral = -dx * s + dy * c
+            if not (-_MARGIN_M <= along <= length + _MARGIN_M
+                    and abs(lateral) <= width / 2.0 + _MARGIN_M):
+                continue
+            score = -1.0 if prefer is not None and number == prefer else (
+                abs(lateral) / width + penalty)
+            if best is None or score < best[0]:  # the first of equal scores wins
+                best = (score, int(number), along, lateral)
+        if best is None:
             return None
-        score = np.where(inside, np.abs(lateral) / on[:, 7] + on[:, 8], np.inf)
-        if prefer is not None:
-            score = np.where(inside & (on[:, 1] == prefer), -1.0, score)
-        k = int(np.argmin(score))
-        return int(on[k, 1]), float(along[k]), float(lateral[k])
+        return best[1], best[2], best[3]

@@ -33,6 +33,13 @@ class SimulatedOpticalLines(WorldComponent):
             kinds = np.asarray(geo.kinds)
             self.lines[level] = np.asarray(geo.segments, dtype=np.float64)[
                 kinds == int(SegmentKind.LINE)].reshape(-1, 4)
+        # the few segments of a floor as plain floats: detect runs every control cycle, and
+        # numpy's per-call overhead on three segments costs more than the arithmetic
+        w = sensor_half_width_m
+        self._plain = {level: [(tuple(map(float, s)),
+                                (min(s[0], s[2]) - w, max(s[0], s[2]) + w,
+                                 min(s[1], s[3]) - w, max(s[1], s[3]) + w))
+                               for s in seg] for level, seg in self.lines.items()}
 
     def count(self) -> int:
         """Number of line segments in the building."""
@@ -40,22 +47,23 @@ class SimulatedOpticalLines(WorldComponent):
 
     def detect(self, pose: Pose) -> float | None:
         """Signed offset (m, left positive) of the robot from the line under it, or ``None``."""
-        seg = self.lines.get(pose.floor)
-        if seg is None or not len(seg):
+        x, y = pose.x_m, pose.y_m
+        best: tuple[float, float, float] | None = None
+        for (x0, y0, x1, y1), (lo_x, hi_x, lo_y, hi_y) in self._plain.get(pose.floor, ()):
+            if not (lo_x <= x <= hi_x and lo_y <= y <= hi_y):
+                continue  # too far from this segment for the sensor to see it
+            dx, dy = x1 - x0, y1 - y0
+            t = min(max(((x - x0) * dx + (y - y0) * dy) / max(dx * dx + dy * dy, 1e-12), 0.0),
+                    1.0)
+            nx, ny = x0 + t * dx, y0 + t * dy
+            d = math.hypot(x - nx, y - ny)
+            if best is None or d < best[0]:
+                best = (d, nx, ny)
+        if best is None or best[0] > self.sensor_half_width_m:
             return None
-        p = np.array([pose.x_m, pose.y_m])
-        a, b = seg[:, :2], seg[:, 2:]
-        ab = b - a
-        length2 = np.maximum((ab * ab).sum(axis=1), 1e-12)
-        t = np.clip(((p - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
-        nearest = a + t[:, None] * ab
-        d = np.hypot(*(p - nearest).T)
-        k = int(np.argmin(d))
-        if d[k] > self.sensor_half_width_m:
-            return None
-        heading = np.array([math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)])
-        rel = nearest[k] - p
-        return float(heading[0] * rel[1] - heading[1] * rel[0])
+        _, nx, ny = best
+        c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+        return float(c * (ny - y) - s * (nx - x))
 
     def step(self, now_s: float, dt_s: float) -> None:
         """Lines do not move."""
