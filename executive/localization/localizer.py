@@ -86,6 +86,7 @@ class Localizer:
         lost_after: int = 4,
         gain: float = 0.5,
         max_heading_rad: float = math.radians(12.0),
+        max_yaw_step_rad: float = math.radians(3.0),
     ) -> None:
         self.building = building
         self.vs = virtual_sensor or VirtualSensor(building)
@@ -97,6 +98,10 @@ class Localizer:
         self.lost_after = lost_after
         self.gain = gain
         self.max_heading_rad = max_heading_rad
+        #: A heading correction larger than this is not believed (the encoders drift by
+        #: hundredths of a degree per metre; a big jump means the walls in view were another
+        #: corridor's, e.g. at a junction): the heading is left as it is.
+        self.max_yaw_step_rad = max_yaw_step_rad
         self.dr = DeadReckoning()
         self.corridor: int | None = None
         self.along_m = 0.0
@@ -230,6 +235,10 @@ class Localizer:
             mad = float(np.median(np.abs(v - med)))
             parts.append(self.gain * med if mad <= spread else 0.0)
         d_along, d_across, d_yaw = parts
+        if abs(d_yaw) > self.max_yaw_step_rad:
+            log.info("heading_correction_refused", layer="III", corridor=self.corridor,
+                     d_yaw_rad=round(d_yaw, 4))
+            d_yaw = 0.0
         if d_along == 0.0 and d_across == 0.0 and d_yaw == 0.0:
             return self._estimate()
         p = self.dr.pose

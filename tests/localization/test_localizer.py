@@ -103,3 +103,26 @@ def test_landmark_search_finds_a_kidnapped_robot(vs) -> None:
     assert found is not None
     assert vs.locate(found)[0] == 4
     assert math.hypot(found.x_m - truth.x_m, found.y_m - truth.y_m) < 0.15
+
+
+def test_a_heading_jump_is_not_believed(robobench) -> None:  # type: ignore[no-untyped-def]
+    """Samples that agree on a 44 degree heading error (the walls of the crossing corridor at
+    a junction) move the pose along and across, but leave the heading alone."""
+    import math
+
+    from executive.datatypes import Pose
+    from executive.localization.localizer import Localizer
+
+    loc = Localizer(robobench)
+    c = robobench.corridor(0)
+    x, y = c.to_global(12.0, 0.0)
+    loc.reset(Pose(x, y, c.orientation_rad, 0))
+    loc.corridor = 0
+    axis = c.orientation_rad
+    loc._samples = [(0.04, 0.02, 0.775, axis, 1.0, 4.0, 0)] * 4
+    loc._decide()
+    assert loc.dr.pose.yaw_rad == c.orientation_rad  # the heading kept
+    assert math.hypot(loc.dr.pose.x_m - x, loc.dr.pose.y_m - y) > 0.0  # the position moved
+    loc._samples = [(0.0, 0.0, math.radians(1.0), axis, 1.0, 4.0, 0)] * 4
+    loc._decide()
+    assert loc.dr.pose.yaw_rad != c.orientation_rad  # a small one is applied
