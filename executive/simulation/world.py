@@ -162,6 +162,8 @@ class World:
         self.elevators: dict[int, Any] = {}
         self._build_doors()
         self._build_elevators()
+        #: elevator -> its doorway (where the car's corridor starts), for the light curtain
+        self._doorways = {n: building.corridor(n).to_global(0.0, 0.0) for n in self.elevators}
         self.charger = self._build_charger()
         people_cls = catalog.get("world_component", "sim_people")
         self.people = people_cls(building=building, per_floor=people_per_floor,
@@ -425,8 +427,7 @@ class World:
                     and math.hypot(pose.x_m - info.x_m, pose.y_m - info.y_m) < 1.2):
                 self.doors[number].hold(now_s)
         for number, car in self.elevators.items():
-            # the car's doorway: where its corridor starts (the stop's level)
-            x, y = self.building.corridor(number).to_global(0.0, 0.0)
+            x, y = self._doorways[number]
             level = car.stop_levels[car.stop] if 0 <= car.stop < len(car.stop_levels) else None
             # the body (0.4 m either side of the centre) crosses the door line
             # (only for the robot the doors opened for: a robot waiting in the way must

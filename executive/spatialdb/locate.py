@@ -1,4 +1,4 @@
-"""Which corridor a point of a floor lies in, and where along it (vectorised).
+"""Which corridor a point of a floor lies in, and where along it.
 
 Used by the simulator (the corridor frame of a robot's pose) and by layer III (locating
 the dead-reckoned pose). Corridors overlap at junctions; the caller decides who wins a tie
@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-
-import numpy as np
 
 from executive.datatypes import Pose
 from executive.spatialdb.model import Building, Corridor
@@ -31,14 +29,12 @@ class CorridorLocator:
                 rows.append((level, c.number, c.origin_m[0], c.origin_m[1],
                              math.cos(c.orientation_rad), math.sin(c.orientation_rad),
                              c.length_m, c.width_m, penalty(c)))
-        self._table = np.array(rows, dtype=np.float64).reshape(-1, 9)
-        # one table per floor, split once: locate runs several times per control cycle
-        self._floors = {int(level): self._table[self._table[:, 0] == level]
-                        for level in np.unique(self._table[:, 0])}
-        # and as plain floats: a floor has a handful of corridors, where numpy's per-call
-        # overhead costs more than the arithmetic (the same operations, the same results)
-        self._plain = {level: [tuple(float(v) for v in row) for row in rows]
-                       for level, rows in self._floors.items()}
+        # one list per floor, in plain floats: locate runs several times per control cycle,
+        # and on a floor's handful of corridors numpy's per-call overhead costs more than
+        # the arithmetic
+        self._plain: dict[int, list[tuple[float, ...]]] = {}
+        for row in rows:
+            self._plain.setdefault(int(row[0]), []).append(tuple(float(v) for v in row))
 
     def locate(self, pose: Pose, *, prefer: int | None = None
                ) -> tuple[int, float, float] | None:

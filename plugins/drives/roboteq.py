@@ -40,10 +40,11 @@ from typing import Any, ClassVar
 import serial
 import structlog
 
-from executive.datatypes import MotionCommand, Pose, wrap_angle
+from executive.datatypes import MotionCommand, Pose
 from executive.errors import ConfigError, SensorError, TelegramError
 from executive.hookspecs import hookimpl
 from executive.interfaces import Drive
+from executive.localization.odometry import arc
 
 log = structlog.get_logger()
 
@@ -122,12 +123,7 @@ def arc_delta(left_m: float, right_m: float, wheel_base_m: float) -> Pose:
 
     Exact for a constant-curvature arc, which is what two constant wheel speeds drive.
     """
-    d = (left_m + right_m) / 2.0
-    dyaw = (right_m - left_m) / wheel_base_m
-    if abs(dyaw) < 1e-9:
-        return Pose(d, 0.0, 0.0)
-    r = d / dyaw
-    return Pose(r * math.sin(dyaw), r * (1.0 - math.cos(dyaw)), wrap_angle(dyaw))
+    return arc(Pose(), (left_m + right_m) / 2.0, (right_m - left_m) / wheel_base_m)
 
 
 # --------------------------------------------------------------------------- the drive

@@ -16,9 +16,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from executive.datatypes import MotionCommand, Pose, wrap_angle
+from executive.datatypes import MotionCommand, Pose
 from executive.hookspecs import hookimpl
 from executive.interfaces import Drive
+from executive.localization.odometry import arc
 from plugins.sensors.simulated_laser import Box
 
 LENGTH_M = 0.8
@@ -27,18 +28,6 @@ MAX_SPEED_MPS = 0.8
 MAX_OMEGA_RADPS = 1.2
 PAYLOAD_LIMIT_KG = 200.0
 WHEEL_BASE_M = 0.5
-
-
-def _arc(pose: Pose, distance_m: float, dyaw_rad: float) -> Pose:
-    """Pose after driving ``distance_m`` while turning by ``dyaw_rad`` (exact arc)."""
-    if abs(dyaw_rad) < 1e-9:
-        dx, dy = distance_m, 0.0
-    else:
-        r = distance_m / dyaw_rad
-        dx, dy = r * math.sin(dyaw_rad), r * (1.0 - math.cos(dyaw_rad))
-    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
-    return Pose(pose.x_m + c * dx - s * dy, pose.y_m + s * dx + c * dy,
-                wrap_angle(pose.yaw_rad + dyaw_rad), pose.floor)
 
 
 class SimulatedDiffDrive(Drive):
@@ -122,7 +111,7 @@ class SimulatedDiffDrive(Drive):
         if v == 0.0 and w == 0.0:
             return
         d, dyaw = v * dt_s, w * dt_s
-        self.pose = _arc(self.pose, d, dyaw)
+        self.pose = arc(self.pose, d, dyaw)
         self.distance_m += abs(d)
         half = WHEEL_BASE_M / 2.0
         left, right = d - dyaw * half, d + dyaw * half
@@ -131,7 +120,7 @@ class SimulatedDiffDrive(Drive):
         right_seen = right * self.right_scale + float(noise[1])
         self.encoder_left_m += left_seen
         self.encoder_right_m += right_seen
-        self.odometry = _arc(self.odometry, (left_seen + right_seen) / 2.0,
+        self.odometry = arc(self.odometry, (left_seen + right_seen) / 2.0,
                              (right_seen - left_seen) / WHEEL_BASE_M)
 
 
