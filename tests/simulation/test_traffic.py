@@ -58,8 +58,9 @@ def test_the_car_doors_are_open_only_for_the_robot_they_opened_for(building, sim
     b.call_elevator(30, 0, building.corridor(30).code("call", 0))
     assert a.elevator_state(30).doors_open
     assert not b.elevator_state(30).doors_open  # not while r1 is still inside
-    car.rider = None
-    assert b.elevator_state(30).doors_open == car.can_board("r2", 0)
+    car.rider = None  # r1 is out: r2 is first in line for the empty car
+    assert b.elevator_state(30).doors_open
+    assert not a.elevator_state(30).doors_open  # r1 did not call: not its doors now
 
 
 JOBS_ONE_PLACE = """
