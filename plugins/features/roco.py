@@ -49,7 +49,10 @@ Implementation: the loops over the points run in numba kernels
 (:mod:`plugins.features.roco_jit`, ``cache=True``): at 361 points numpy's per-call overhead,
 not arithmetic, dominated (~900 calls per scan). One compiled call per scan does the seed,
 the passes, the fit, the orientation checks, landmarks and obstacles in the robot frame;
-one packed float64 vector comes back. :meth:`RocoExtractor.extract_batch` takes ``(M, N)`` arrays.
+one packed float64 vector comes back (:func:`~plugins.features.roco_jit.features_packed`,
+all parameters in one vector); the result objects are built by
+:func:`~plugins.features.roco_landmarks.builder`. :meth:`RocoExtractor.extract_batch` takes
+``(M, N)`` arrays.
 
 Angles: ``wall_orientation_rad`` is the direction of the walls in the robot frame, 0 =
 parallel to the heading, positive = the walls run off to the left, in (-pi/2, pi/2].
@@ -71,10 +74,17 @@ from executive.hookspecs import hookimpl
 from executive.interfaces import FeatureExtractor
 from plugins.features import roco_jit as jit
 from plugins.features.corridor import LandmarkRules, ObstacleRules, no_corridor, with_overrides
-from plugins.features.roco_jit import REASONS, features_kernel
-from plugins.features.roco_landmarks import landmarks_from, obstacles_from
+from plugins.features.roco_jit import REASONS, features_packed
+from plugins.features.roco_landmarks import landmarks_from, new_features, obstacles_from
 
 log = structlog.get_logger()
+
+# The packed kernel result's layout, bound once (module attribute lookups cost per call).
+_INF = math.inf
+_H_WIDTH, _H_WALL, _H_NAV, _H_QUALITY = jit.H_WIDTH, jit.H_WALL, jit.H_NAV, jit.H_QUALITY
+_H_KEEP_X, _H_KEEP_Y, _H_RIGHT, _H_LEFT = jit.H_KEEP_X, jit.H_KEEP_Y, jit.H_RIGHT, jit.H_LEFT
+_H_N_LANDMARKS, _H_N_OBSTACLES = jit.H_N_LANDMARKS, jit.H_N_OBSTACLES
+_N_HEAD, _LM_COLS = jit.N_HEAD, jit.LM_COLS
 
 
 @dataclass(frozen=True)
@@ -146,6 +156,9 @@ class RocoExtractor(FeatureExtractor):
             raise ConfigError("roco bin_m and width_resolution_m must be positive")
         self._prm, self._lprm, self._oprm = _parameters(self.options)
         self._want = int(self.options.landmarks or self.options.obstacles)
+        # One vector for the compiled call: each array argument costs its unboxing.
+        self._params = np.concatenate(
+            [self._prm, self._lprm, self._oprm, np.array([float(self._want)])])
 
     # ----------------------------------------------------------------- public
 
@@ -207,33 +220,34 @@ class RocoExtractor(FeatureExtractor):
         seeded = False
         if previous is not None and previous.corridor:
             theta0 = previous.wall_orientation_rad
-            seeded = theta0 == theta0 and abs(theta0) != math.inf  # finite
+            seeded = theta0 == theta0 and abs(theta0) != _INF  # finite
             if not seeded:
                 theta0 = 0.0
-        vals = features_kernel(x, y, theta0, seeded, self._prm, self._lprm, self._oprm,
-                               self._want).tolist()
+        vals = features_packed(x, y, theta0, seeded, self._params).tolist()
         status = vals[0]
         if status != 0.0:
             return no_corridor(stamp_s, self.name, REASONS[int(status)].format(vals[1]))
-        wall = vals[jit.H_WALL]
-        n_lm = int(vals[jit.H_N_LANDMARKS])
-        n_ob = int(vals[jit.H_N_OBSTACLES])
-        start = jit.N_HEAD + jit.LM_COLS * n_lm
-        return Features(
-            stamp_s=stamp_s,
-            extractor=self.name,
-            corridor=True,
-            width_m=vals[jit.H_WIDTH],
-            wall_orientation_rad=wall,
-            robot_orientation_rad=-wall,
-            navigation_orientation_rad=vals[jit.H_NAV],
-            quality_m=vals[jit.H_QUALITY],
-            keep_right_target=(vals[jit.H_KEEP_X], vals[jit.H_KEEP_Y]),
-            right_wall_m=vals[jit.H_RIGHT],
-            left_wall_m=vals[jit.H_LEFT],
-            landmarks=landmarks_from(vals, jit.N_HEAD, n_lm) if n_lm else (),
-            obstacles=obstacles_from(vals, start, n_ob) if n_ob else (),
-        )
+        wall = vals[_H_WALL]
+        n_lm = int(vals[_H_N_LANDMARKS])
+        n_ob = int(vals[_H_N_OBSTACLES])
+        return new_features({
+            "stamp_s": stamp_s,
+            "extractor": self.name,
+            "corridor": True,
+            "reason": None,
+            "width_m": vals[_H_WIDTH],
+            "wall_orientation_rad": wall,
+            "robot_orientation_rad": -wall,
+            "navigation_orientation_rad": vals[_H_NAV],
+            "quality_m": vals[_H_QUALITY],
+            "keep_right_target": (vals[_H_KEEP_X], vals[_H_KEEP_Y]),
+            "right_wall_m": vals[_H_RIGHT],
+            "left_wall_m": vals[_H_LEFT],
+            "landmarks": landmarks_from(vals, _N_HEAD, n_lm) if n_lm else (),
+            "obstacles": (obstacles_from(vals, _N_HEAD + _LM_COLS * n_lm, n_ob)
+                          if n_ob else ()),
+            "lines": (),
+        })
 
 
 def _parameters(o: RocoOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

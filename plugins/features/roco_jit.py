@@ -14,7 +14,8 @@ The kernels mirror the numpy reference step by step (the docstrings name the ste
 scalar parameters travel in one float64 vector (indices ``P_*``) to keep the call cheap.
 
 Status codes of :func:`solve` and :func:`features_kernel` (``0`` = a corridor): see
-:data:`REASONS`. :func:`features_kernel` is the one entry point ROCO calls per scan.
+:data:`REASONS`. :func:`features_packed` (:func:`features_kernel` with its parameter
+vectors packed into one) is the one entry point ROCO calls per scan.
 """
 
 from __future__ import annotations
@@ -76,6 +77,9 @@ L_ATTACH_GAP = 16
 L_OCCLUSION = 17
 N_LPARAMS = 18
 
+# The obstacle parameter vector of obstacles() (see its docstring) has this length.
+N_OPARAMS = 8
+
 # Landmark kinds in the records of landmarks().
 K_END = 0
 K_DOOR = 1
@@ -105,6 +109,9 @@ OB_COLS = 6
 S_JUMP = 9
 S_ORIENT = 10
 
+# tangent_seed: angles (deg) this close to a histogram cell edge take libm's atan.
+_EXACT_DEG = 0.01
+
 REASONS = {
     1: "no parallel walls within range",
     2: "no parallel walls (too few bins at the corridor width)",
@@ -124,7 +131,7 @@ def _smooth_argmax(hist: np.ndarray, tol_q: int) -> int:
     """Index of the largest sum over ``[i - tol_q, i + tol_q]`` (first on ties).
 
     Only the span of non-empty cells (widened by ``tol_q``) can hold the maximum, so the
-    running window sum starts and stops there.
+    running window sum starts and stops there (:func:`_smooth_argmax_in`).
     """
     n = hist.size
     first = -1
@@ -134,6 +141,13 @@ def _smooth_argmax(hist: np.ndarray, tol_q: int) -> int:
             if first < 0:
                 first = i
             last = i
+    return _smooth_argmax_in(hist, tol_q, first, last)
+
+
+@njit(cache=True)
+def _smooth_argmax_in(hist: np.ndarray, tol_q: int, first: int, last: int) -> int:
+    """:func:`_smooth_argmax` when the first and last non-empty cells are known (-1: none)."""
+    n = hist.size
     if first < 0:
         return 0
     lo = max(first - tol_q, 0)
@@ -155,24 +169,51 @@ def _smooth_argmax(hist: np.ndarray, tol_q: int) -> int:
 
 
 @njit(cache=True)
+def _atan_ratio_deg(b, a):  # noqa: ANN001, ANN202 - numba kernel
+    """``degrees(atan(b / a))`` for ``a > 0`` within 1e-3 deg: a polynomial, one division.
+
+    The polynomial (Abramowitz & Stegun 4.4.49, error < 1.2e-5 rad) works on
+    ``min(|b|, a) / max(|b|, a)`` in [0, 1], reflected beyond 45 deg. Branch-free (selects
+    only): step directions are random near the robot, so a branch on the octant would be
+    mispredicted half the time.
+    """
+    ab = abs(b)
+    big = ab > a
+    z = min(ab, a) / max(max(ab, a), 1e-300)
+    z2 = z * z
+    p = z * (0.9998660 + z2 * (-0.3302995 + z2 * (0.1801410 + z2 * (-0.0851330
+                                                                    + z2 * 0.0208351))))
+    r = 0.5 * math.pi - p if big else p
+    return math.degrees(-r if b < 0.0 else r)
+
+
+@njit(cache=True)
 def tangent_seed(x: np.ndarray, y: np.ndarray, seed: float, min_points: int,
                  max_orient: float) -> float:
     """``RocoExtractor._tangent_seed``: the length-weighted mode of neighbour-step directions.
 
     Each step is turned by ``-seed`` and folded to point forward (an undirected line), so
     its angle is one ``atan`` of the slope, taken only for steps within ``max_orient``.
+
+    The result is that of libm's ``atan`` for every step, with ~7x fewer calls: a step's
+    histogram cell comes from :func:`_atan_ratio_deg` unless its angle lies within
+    ``_EXACT_DEG`` of a cell edge or of the limit (then from libm), and only the steps in
+    the cells around the peak (~15 % of them) need the exact angle for the weighted mean.
     """
     n = x.size
     limit = math.degrees(max_orient)
     tan_max = math.tan(max_orient) if max_orient < math.pi / 2.0 else np.inf
     nh = int(2 * limit) + 1
-    hist = np.zeros(nh)
-    deg = np.empty(max(n - 1, 0))
+    hist = np.zeros(nh + 1)  # the last cell takes what falls outside (no branch)
+    aa = np.empty(max(n - 1, 0))
+    bb = np.empty(max(n - 1, 0))
     w = np.empty(max(n - 1, 0))
+    cells = np.empty(max(n - 1, 0), dtype=np.intp)
     c = math.cos(seed)
     s = math.sin(seed)
     n_ok = 0
     m = 0
+    shift = limit + 0.5
     for i in range(n - 1):
         # Branch-free: unconditional stores, the counters advance only for steps kept.
         dx = x[i + 1] - x[i]
@@ -185,24 +226,34 @@ def tangent_seed(x: np.ndarray, y: np.ndarray, seed: float, min_points: int,
         flip = a < 0.0
         a = -a if flip else a
         b = -b if flip else b
-        d = math.degrees(math.atan(b / (a if a > 0.0 else 1.0))) if a > 0.0 else 90.0
+        d = _atan_ratio_deg(b, a) if a > 0.0 else 90.0
+        pos = d + shift
+        frac = pos - math.floor(pos)
+        if (frac < _EXACT_DEG or frac > 1.0 - _EXACT_DEG
+                or abs(abs(d) - limit) < _EXACT_DEG) and a > 0.0:
+            d = math.degrees(math.atan(b / a))  # near an edge: the exact angle decides
         keep = ok & (abs(b) <= tan_max * a) & (abs(d) <= limit)
         step = math.sqrt(step2)
-        deg[m] = d
-        w[m] = step
-        m += 1 if keep else 0
         cell = int(math.floor(d + limit + 0.5)) if keep else 0
-        if 0 <= cell < nh:
-            hist[cell] += step if keep else 0.0
+        aa[m] = a
+        bb[m] = b
+        w[m] = step
+        cells[m] = cell
+        m += 1 if keep else 0
+        hist[cell if 0 <= cell < nh else nh] += step if keep else 0.0
     if n_ok < min_points or m == 0:
         return seed
-    peak = _smooth_argmax(hist, 2) - limit
+    arg = _smooth_argmax(hist[:nh], 2)
+    peak = arg - limit
     sw = 0.0
     sd = 0.0
     for j in range(m):
-        if abs(deg[j] - peak) <= 2.5:
-            sw += w[j]
-            sd += w[j] * deg[j]
+        # |d - peak| <= 2.5 only in the cells arg-2 .. arg+3 (two more for rounding).
+        if abs(cells[j] - arg) <= 4:
+            d = math.degrees(math.atan(bb[j] / aa[j]))
+            if abs(d - peak) <= 2.5:
+                sw += w[j]
+                sd += w[j] * d
     if sw <= 0.0:
         return seed
     return seed + math.radians(sd / sw)
@@ -221,13 +272,17 @@ def _side_offset(lst: np.ndarray, positive: bool, res: float, tol_q: int,
     nb = lst.size
     cnt = 0
     qmax = 0
+    qmin = 1 << 62
+    qs = np.empty(nb, dtype=np.intp)  # the quantised offset of each entry, -1: not this side
     for i in range(nb):
         a = lst[i]
+        qs[i] = -1
         if np.isfinite(a) and ((a > 0.0) if positive else (a < 0.0)):
             cnt += 1
             q = int(np.rint(abs(a) * (1.0 / res)))
-            if q > qmax:
-                qmax = q
+            qs[i] = q
+            qmax = max(qmax, q)
+            qmin = min(qmin, q)
     if cnt < min_bins:
         return np.nan
     hist = np.zeros(qmax + 1)
@@ -235,18 +290,16 @@ def _side_offset(lst: np.ndarray, positive: bool, res: float, tol_q: int,
     prev_q = 0
     prev_gap = 1.0
     for i in range(nb + 1):
-        if i < nb:
-            a = lst[i]
-            if not (np.isfinite(a) and ((a > 0.0) if positive else (a < 0.0))):
-                continue
+        if i < nb and qs[i] < 0:
+            continue
         gap = float(i - prev) if prev >= 0 and i < nb else 1.0
         if prev >= 0:
             hist[prev_q] += min(0.5 * (prev_gap + gap), cap_bins)
         if i < nb:
             prev = i
-            prev_q = int(np.rint(abs(lst[i]) * (1.0 / res)))
+            prev_q = qs[i]
             prev_gap = gap
-    arg = _smooth_argmax(hist, tol_q)
+    arg = _smooth_argmax_in(hist, tol_q, qmin, qmax)  # every vote is > 0
     sw = 0.0
     sq = 0.0
     for q in range(max(arg - tol_q, 0), min(arg + tol_q + 1, hist.size)):
@@ -316,26 +369,34 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
     # The frequency distribution of the differences; its mode (within the tolerance) is Gb.
     nh = hi_q - lo_q + 1
     n_usable = 0
+    no_q = -(1 << 62)
+    qd = np.empty(nb, dtype=np.intp)  # each bin's cell, no_q: not a usable difference
     for b in range(nb):
         d = diff[b]
+        qd[b] = no_q
         if d >= min_w and d <= max_w:
             n_usable += 1
             q = int(np.rint(d * (1.0 / res))) - lo_q
+            qd[b] = q
             if q + 1 > nh:
                 nh = q + 1
     if n_usable < min_bins:
         return empty
     hist = np.zeros(nh)
+    first = nh
+    last = -1
     for b in range(nb):
-        d = diff[b]
-        if d >= min_w and d <= max_w:
-            hist[int(np.rint(d * (1.0 / res))) - lo_q] += 1.0
-    mode = _smooth_argmax(hist, tol_q) if tol_q > 0 else int(np.argmax(hist))
+        q = qd[b]
+        if q != no_q:
+            hist[q] += 1.0
+            cell = q if q >= 0 else q + nh  # where a negative index lands
+            first = min(first, cell)
+            last = max(last, cell)
+    mode = _smooth_argmax_in(hist, tol_q, first, last) if tol_q > 0 else int(np.argmax(hist))
     gb = (mode + lo_q) * res
     n_match = 0
     for b in range(nb):
-        d = diff[b]
-        if d >= min_w and d <= max_w and abs(d - gb) <= tol + 0.5 * res:
+        if qd[b] != no_q and abs(diff[b] - gb) <= tol + 0.5 * res:
             match[b] = True
             n_match += 1
     cl = np.nan
@@ -548,21 +609,29 @@ def _refit(u, v, lo, hi, slope, c_left, c_right, tol, sup_l, sup_r, width):  # n
 
 
 @njit(cache=True)
-def _coverage(u, r, c, tol, cap, side_left, mid):  # noqa: ANN001, ANN202 - numba kernel
-    """Length of corridor along which the points of one side lie on the line ``r = c``.
+def _coverage2(u, r, c, c_alt, tol, cap, side_left, mid):  # noqa: ANN001, ANN202
+    """Lengths of corridor along which one side's points lie on ``r = c`` and on ``r = c_alt``.
 
-    Consecutive points on the line (in scan order) add their distance along the corridor,
-    at most ``cap``: a wall seen far ahead at grazing angles counts as fully as one close by.
+    Consecutive points on a line (in scan order) add their distance along the corridor, at
+    most ``cap``: a wall seen far ahead at grazing angles counts as fully as one close by.
+    Both lines in one pass over the points.
     """
     cov = 0.0
+    cov_alt = 0.0
     prev = np.nan
+    prev_alt = np.nan
     for i in range(u.size):
-        if (r[i] > mid) != side_left or abs(r[i] - c) >= tol:
+        if (r[i] > mid) != side_left:
             continue
-        if np.isfinite(prev):
-            cov += min(abs(u[i] - prev), cap)
-        prev = u[i]
-    return cov
+        if abs(r[i] - c) < tol:
+            if np.isfinite(prev):
+                cov += min(abs(u[i] - prev), cap)
+            prev = u[i]
+        if abs(r[i] - c_alt) < tol:
+            if np.isfinite(prev_alt):
+                cov_alt += min(abs(u[i] - prev_alt), cap)
+            prev_alt = u[i]
+    return cov, cov_alt
 
 
 @njit(cache=True)
@@ -612,8 +681,7 @@ def _longest_wall(u, v, slope, c_left, c_right, prm, lp):  # noqa: ANN001, ANN20
         c_alt = c + sign * (sq / sw) * res
         if side_left and not c_alt > 0.0 or not side_left and not c_alt < 0.0:
             continue
-        here = _coverage(u, r, c, tol, cap, side_left, mid)
-        there = _coverage(u, r, c_alt, tol, cap, side_left, mid)
+        here, there = _coverage2(u, r, c, c_alt, tol, cap, side_left, mid)
         if there > margin * here:
             if side_left:
                 out_l = c_alt
@@ -817,6 +885,13 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
     for i in range(n):
         order[fill[k[i]]] = i
         fill[k[i]] += 1
+    # Work arrays of the two sides (allocated once; each side overwrites what it reads).
+    idx = np.empty(nb, dtype=np.intp)
+    lab = np.empty(nb, dtype=np.intp)
+    run_of_bin = np.empty(nb, dtype=np.intp)
+    starts = np.empty(nb, dtype=np.intp)
+    ends = np.empty(nb, dtype=np.intp)
+    wall_buf = np.empty(n)
     for side in (1, 2):
         sign = 1.0 if side == 1 else -1.0
         lst = left if side == 1 else right
@@ -824,7 +899,6 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
         c_wall = c_left if side == 1 else c_right
         dev_pts = dev_l if side == 1 else dev_r
         # The runs of bins behind (+1) or in front of (-1) this wall.
-        idx = np.empty(nb, dtype=np.intp)
         m = 0
         for b in range(nb):
             d = sign * (lst[b] - (slope * ub[b] + c_wall))
@@ -833,7 +907,6 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
                 m += 1
         if m < 2:
             continue
-        lab = np.empty(m, dtype=np.intp)
         for j in range(m):
             b = idx[j]
             d = sign * (lst[b] - (slope * ub[b] + c_wall))
@@ -843,15 +916,13 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
         for i in range(n):
             on_side = (r_pt[i] > mid) if side == 1 else not (r_pt[i] > mid)
             if on_side and abs(dev_pts[i]) < min_depth:
-                buf[n_wall] = u[i]
+                wall_buf[n_wall] = u[i]
                 n_wall += 1
-        wall_u = buf[:n_wall].copy()  # scanned once per run (a sort mispredicts more)
+        wall_u = wall_buf[:n_wall]  # scanned once per run (a sort mispredicts more)
         for t in range(n_prev):
             pts[sel[t]] = False
         n_prev = 0
-        run_of_bin = np.full(nb, -1, dtype=np.intp)
-        starts = np.empty(m, dtype=np.intp)
-        ends = np.empty(m, dtype=np.intp)
+        run_of_bin[:] = -1
         n_runs = 0
         for j in range(m):
             if j == 0 or lab[j] != lab[j - 1] or ub[idx[j]] - ub[idx[j - 1]] > edge_gap:
@@ -1297,6 +1368,20 @@ def features_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want):  # noqa: ANN00
         out[j + 5] = 2.0 if near <= op[6] else (1.0 if near <= op[7] else 0.0)
         j += OB_COLS
     return out
+
+
+@njit(cache=True)
+def features_packed(x_m, y_m, theta0, seeded, params):  # noqa: ANN001, ANN201
+    """:func:`features_kernel` with its parameters in one vector (fewer arguments to unbox).
+
+    ``params`` = ``prm`` (``N_PARAMS``), ``lp`` (``N_LPARAMS``), ``op`` (``N_OPARAMS``),
+    then ``want``; the parts are views, not copies.
+    """
+    prm = params[:N_PARAMS]
+    lp = params[N_PARAMS:N_PARAMS + N_LPARAMS]
+    op = params[N_PARAMS + N_LPARAMS:N_PARAMS + N_LPARAMS + N_OPARAMS]
+    want = int(params[N_PARAMS + N_LPARAMS + N_OPARAMS])
+    return features_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want)
 
 
 def warm_up() -> None:
