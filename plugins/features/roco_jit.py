@@ -13,6 +13,14 @@ The kernels mirror the numpy reference step by step (the docstrings name the ste
 :mod:`plugins.features.roco` or :mod:`plugins.features.roco_landmarks` they implement);
 scalar parameters travel in one float64 vector (indices ``P_*``) to keep the call cheap.
 
+At this size an allocation (~0.1 us) costs more than most loops that use it: :func:`solve`
+allocates one workspace per call (:func:`_pass_workspace`, sized for the scan's reach) and
+every pass works in views of it, the landmarks carve theirs from one array per type, and
+medians select in place (:func:`_median_inplace`) instead of copying. Loops over the points
+are branch-free where the branch is unpredictable (noise at a tolerance) and keep data-
+dependent stores out of loops that can vectorise (the seed's divisions and square roots).
+Per-call workspaces keep the kernels re-entrant (no state shared between threads).
+
 Status codes of :func:`solve` and :func:`features_kernel` (``0`` = a corridor): see
 :data:`REASONS`. :func:`features_packed` (:func:`features_kernel` with its parameter
 vectors packed into one) is the one entry point ROCO calls per scan.
@@ -197,48 +205,65 @@ def tangent_seed(x: np.ndarray, y: np.ndarray, seed: float, min_points: int,
 
     The result is that of libm's ``atan`` for every step, with ~7x fewer calls: a step's
     histogram cell comes from :func:`_atan_ratio_deg` unless its angle lies within
-    ``_EXACT_DEG`` of a cell edge or of the limit (then from libm), and only the steps in
-    the cells around the peak (~15 % of them) need the exact angle for the weighted mean.
+    ``_EXACT_DEG`` of a cell edge or of the limit (then from libm), and only the steps whose
+    polynomial angle lies within ``2.5 + _EXACT_DEG`` deg of the peak (~10 % of them) need
+    the exact angle for the weighted mean (the others cannot be within 2.5 deg of it).
     """
     n = x.size
     limit = math.degrees(max_orient)
     tan_max = math.tan(max_orient) if max_orient < math.pi / 2.0 else np.inf
     nh = int(2 * limit) + 1
-    hist = np.zeros(nh + 1)  # the last cell takes what falls outside (no branch)
-    aa = np.empty(max(n - 1, 0))
-    bb = np.empty(max(n - 1, 0))
-    w = np.empty(max(n - 1, 0))
-    cells = np.empty(max(n - 1, 0), dtype=np.intp)
+    m_cap = max(n - 1, 0)
+    ws = np.empty(5 * m_cap + nh + 1)  # one work array, carved into views
+    aa = ws[:m_cap]
+    bb = ws[m_cap:2 * m_cap]
+    w = ws[2 * m_cap:3 * m_cap]
+    dd = ws[3 * m_cap:4 * m_cap]  # each step's angle (polynomial, exact near edges)
+    s2 = ws[4 * m_cap:5 * m_cap]
+    hist = ws[5 * m_cap:]  # the last cell takes what falls outside (no branch)
+    hist[:] = 0.0
     c = math.cos(seed)
     s = math.sin(seed)
-    n_ok = 0
-    m = 0
-    shift = limit + 0.5
     for i in range(n - 1):
-        # Branch-free: unconditional stores, the counters advance only for steps kept.
+        # No branch, no data-dependent store: this loop vectorises (the divisions and
+        # square roots are most of the seed's arithmetic).
         dx = x[i + 1] - x[i]
         dy = y[i + 1] - y[i]
-        step2 = dx * dx + dy * dy
-        ok = (step2 > 0.005 * 0.005) & (step2 < 0.3 * 0.3)
-        n_ok += 1 if ok else 0
         a = dx * c + dy * s
         b = dy * c - dx * s
         flip = a < 0.0
         a = -a if flip else a
         b = -b if flip else b
-        d = _atan_ratio_deg(b, a) if a > 0.0 else 90.0
+        step2 = dx * dx + dy * dy
+        s2[i] = step2
+        w[i] = math.sqrt(step2)
+        aa[i] = a
+        bb[i] = b
+        dd[i] = _atan_ratio_deg(b, a) if a > 0.0 else 90.0
+    n_ok = 0
+    m = 0
+    shift = limit + 0.5
+    for i in range(n - 1):
+        # Branch-free: unconditional stores (compacting in place: m <= i), the counters
+        # advance only for steps kept.
+        step2 = s2[i]
+        a = aa[i]
+        b = bb[i]
+        d = dd[i]
+        step = w[i]
+        ok = (step2 > 0.005 * 0.005) & (step2 < 0.3 * 0.3)
+        n_ok += 1 if ok else 0
         pos = d + shift
         frac = pos - math.floor(pos)
         if (frac < _EXACT_DEG or frac > 1.0 - _EXACT_DEG
                 or abs(abs(d) - limit) < _EXACT_DEG) and a > 0.0:
             d = math.degrees(math.atan(b / a))  # near an edge: the exact angle decides
         keep = ok & (abs(b) <= tan_max * a) & (abs(d) <= limit)
-        step = math.sqrt(step2)
         cell = int(math.floor(d + limit + 0.5)) if keep else 0
         aa[m] = a
         bb[m] = b
         w[m] = step
-        cells[m] = cell
+        dd[m] = d
         m += 1 if keep else 0
         hist[cell if 0 <= cell < nh else nh] += step if keep else 0.0
     if n_ok < min_points or m == 0:
@@ -247,9 +272,10 @@ def tangent_seed(x: np.ndarray, y: np.ndarray, seed: float, min_points: int,
     peak = arg - limit
     sw = 0.0
     sd = 0.0
+    window = 2.5 + _EXACT_DEG  # the polynomial angle is within 1e-3 deg of libm's
     for j in range(m):
-        # |d - peak| <= 2.5 only in the cells arg-2 .. arg+3 (two more for rounding).
-        if abs(cells[j] - arg) <= 4:
+        # Only a step whose angle may lie within 2.5 deg of the peak needs libm's angle.
+        if abs(dd[j] - peak) <= window:
             d = math.degrees(math.atan(bb[j] / aa[j]))
             if abs(d - peak) <= 2.5:
                 sw += w[j]
@@ -261,19 +287,20 @@ def tangent_seed(x: np.ndarray, y: np.ndarray, seed: float, min_points: int,
 
 @njit(cache=True)
 def _side_offset(lst: np.ndarray, positive: bool, res: float, tol_q: int,
-                 min_bins: int, cap_bins: float) -> float:
+                 min_bins: int, cap_bins: float, qs: np.ndarray, work: np.ndarray) -> float:
     """The offset of one list that runs furthest along the corridor (``nan``: too few bins).
 
     Each entry votes with the stretch of corridor it stands for (half the distance to the
     neighbouring entries, in bins, at most ``cap_bins``), not one vote per bin: near the robot
     every bin is filled, far ahead at grazing angles only a few, so counting bins would let a
-    1.8 m niche close by outvote 5 m of wall further on.
+    1.8 m niche close by outvote 5 m of wall further on. ``qs`` (``lst.size`` entries) and
+    ``work`` are work arrays (the vote histogram is allocated when it does not fit ``work``).
     """
     nb = lst.size
     cnt = 0
     qmax = 0
     qmin = 1 << 62
-    qs = np.empty(nb, dtype=np.intp)  # the quantised offset of each entry, -1: not this side
+    # qs: the quantised offset of each entry, -1: not this side
     for i in range(nb):
         a = lst[i]
         qs[i] = -1
@@ -285,7 +312,8 @@ def _side_offset(lst: np.ndarray, positive: bool, res: float, tol_q: int,
             qmin = min(qmin, q)
     if cnt < min_bins:
         return np.nan
-    hist = np.zeros(qmax + 1)
+    hist = work[:qmax + 1] if qmax + 1 <= work.size else np.empty(qmax + 1)
+    hist[:] = 0.0
     prev = -1
     prev_q = 0
     prev_gap = 1.0
@@ -315,8 +343,62 @@ def _median_of(values: np.ndarray, n: int) -> float:
 
 
 @njit(cache=True)
-def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
-    """``RocoExtractor._pass``: the two lists, Gb, the matching bins, slope and offsets."""
+def _median_inplace(values: np.ndarray, n: int) -> float:
+    """``np.median(values[:n])`` without its copy, reordering ``values[:n]`` (``n`` > 0, no nan).
+
+    The median is an order statistic, so the value is bit for bit numpy's (numba's median
+    selects the same one or two middle values and takes ``(a + b) / 2``).
+    """
+    h = n >> 1
+    lo = 0
+    hi = n - 1
+    while lo < hi:  # Wirth's selection: values[h] becomes the h-th smallest
+        x = values[h]
+        i = lo
+        j = hi
+        while i <= j:
+            while values[i] < x:
+                i += 1
+            while x < values[j]:
+                j -= 1
+            if i <= j:
+                t = values[i]
+                values[i] = values[j]
+                values[j] = t
+                i += 1
+                j -= 1
+        if j < h:
+            lo = i
+        if h < i:
+            hi = j
+    if n & 1:
+        return values[h]
+    below = values[0]  # the (h-1)-th smallest: the largest of values[:h]
+    for i in range(1, h):
+        below = max(below, values[i])
+    return (below + values[h]) / 2
+
+
+@njit(cache=True)
+def _pass_workspace(n, nb, n_side, nh):  # noqa: ANN001, ANN202 - numba kernel
+    """The float, int and bool work arrays of :func:`_one_pass` for ``n`` points, ``nb`` bins.
+
+    ``n_side`` cells for a side's offset votes, ``nh`` for the width histogram.
+    """
+    fw = np.empty(2 * n + 7 * nb + nh + n_side)
+    iw = np.empty(n + 3 * nb, dtype=np.intp)
+    bw = np.empty(2 * nb, dtype=np.bool_)
+    return fw, iw, bw
+
+
+@njit(cache=True)
+def _one_pass(x, y, theta, prm, fw, iw, bw, n_side):  # noqa: ANN001, ANN202 - numba kernel
+    """``RocoExtractor._pass``: the two lists, Gb, the matching bins, slope and offsets.
+
+    ``fw``/``iw``/``bw`` (:func:`_pass_workspace`) hold every array of the pass, carved into
+    views; the arrays returned are views into them (valid until the next pass). Work
+    arrays too small for this pass's bins are replaced by new ones.
+    """
     bin_m = prm[P_BIN]
     res = prm[P_RES]
     tol = prm[P_TOL]
@@ -333,44 +415,65 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
     n = x.size
     c = math.cos(theta)
     s = math.sin(theta)
-    u = np.empty(n)
-    v = np.empty(n)
-    umin = np.inf
+    u = fw[:n]
+    v = fw[n:2 * n]
     # Branch-free loops (max/min, not if): which list entry a point sets is data-dependent
-    # and mispredicted branches cost more than the arithmetic at this size.
+    # and mispredicted branches cost more than the arithmetic at this size. The rotation
+    # has a loop of its own (no floating-point reduction in it: it vectorises).
     for i in range(n):
-        ui = x[i] * c + y[i] * s
-        u[i] = ui
+        u[i] = x[i] * c + y[i] * s
         v[i] = y[i] * c - x[i] * s
-        umin = min(umin, ui)
+    umin = np.inf
+    for i in range(n):
+        umin = min(umin, u[i])
     u0 = math.floor(umin / bin_m) * bin_m
     inv = 1.0 / bin_m
-    k = np.empty(n, dtype=np.intp)
+    k = iw[:n]
     nb = 0
     for i in range(n):
         ki = int((u[i] - u0) * inv)
         k[i] = ki
         nb = max(nb, ki + 1)
-    left = np.full(nb, -np.inf)
-    right = np.full(nb, np.inf)
+    nh = hi_q - lo_q + 1
+    if fw.size < 2 * n + 7 * nb + nh + n_side or iw.size < n + 3 * nb or bw.size < 2 * nb:
+        fw2, iw2, bw2 = _pass_workspace(n, nb, n_side, nh)
+        fw2[:2 * n] = fw[:2 * n]
+        iw2[:n] = iw[:n]
+        fw, iw, bw = fw2, iw2, bw2
+        u = fw[:n]
+        v = fw[n:2 * n]
+        k = iw[:n]
+    o = 2 * n
+    left = fw[o:o + nb]
+    right = fw[o + nb:o + 2 * nb]
+    diff = fw[o + 2 * nb:o + 3 * nb]
+    ub_left = fw[o + 3 * nb:o + 4 * nb]
+    ub_right = fw[o + 4 * nb:o + 5 * nb]
+    ol = fw[o + 5 * nb:o + 6 * nb]
+    orr = fw[o + 6 * nb:o + 7 * nb]
+    hist_ws = fw[o + 7 * nb:o + 7 * nb + nh]
+    side_ws = fw[o + 7 * nb + nh:]
+    qd = iw[n:n + nb]  # each bin's cell, no_q: not a usable difference
+    hits = iw[n + nb:n + 2 * nb]
+    qs = iw[n + 2 * nb:n + 3 * nb]
+    match = bw[:nb]
+    both = bw[nb:2 * nb]
+    left[:] = -np.inf
+    right[:] = np.inf
     for i in range(n):
         ki = k[i]
         vi = v[i]
         left[ki] = max(left[ki], vi)
         right[ki] = min(right[ki], vi)
-    diff = left - right
-    ub_left = np.empty(nb)
-    ub_right = np.empty(nb)
     for b in range(nb):
+        diff[b] = left[b] - right[b]
         ub_left[b] = u0 + (b + 0.5) * bin_m
         ub_right[b] = ub_left[b]
-    match = np.zeros(nb, dtype=np.bool_)
+    match[:] = False
     empty = (1, 0.0, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0, 0.0, 0.0)
     # The frequency distribution of the differences; its mode (within the tolerance) is Gb.
-    nh = hi_q - lo_q + 1
     n_usable = 0
     no_q = -(1 << 62)
-    qd = np.empty(nb, dtype=np.intp)  # each bin's cell, no_q: not a usable difference
     for b in range(nb):
         d = diff[b]
         qd[b] = no_q
@@ -382,7 +485,8 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
                 nh = q + 1
     if n_usable < min_bins:
         return empty
-    hist = np.zeros(nh)
+    hist = hist_ws[:nh] if nh <= hist_ws.size else np.empty(nh)
+    hist[:] = 0.0
     first = nh
     last = -1
     for b in range(nb):
@@ -408,12 +512,12 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
         # bins where both lists sit at them are the matching bins.
         tol_q1 = int(prm[P_TOL_Q1])
         cap = prm[P_SIDE_CAP] / bin_m
-        cl = _side_offset(left, True, res, tol_q1, min_bins, cap)
-        cr = _side_offset(right, False, res, tol_q1, min_bins, cap)
+        cl = _side_offset(left, True, res, tol_q1, min_bins, cap, qs, side_ws)
+        cr = _side_offset(right, False, res, tol_q1, min_bins, cap, qs, side_ws)
         if np.isfinite(cl) and np.isfinite(cr):
             width = cl - cr
             if not (abs(width - gb) <= tol or not (min_w <= width <= max_w)):
-                both = np.zeros(nb, dtype=np.bool_)
+                both[:] = False
                 n_both = 0
                 for b in range(nb):
                     if (abs(left[b] - cl) <= tol and abs(right[b] - cr) <= tol
@@ -429,7 +533,6 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
     if n_match < prm[P_MIN_SUPPORT] * n_usable:
         return (3, 0.0, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0,
                 0.0, 0.0)
-    hits = np.empty(n_match, dtype=np.intp)
     j = 0
     for b in range(nb):
         if match[b]:
@@ -489,14 +592,12 @@ def _one_pass(x, y, theta, prm):  # noqa: ANN001, ANN202 - numba kernel
     else:
         width = gb
     width *= 1.0 / math.sqrt(1.0 + slope * slope)
-    ol = np.empty(n_match)
-    orr = np.empty(n_match)
     for i in range(n_match):
         b = hits[i]
         ol[i] = left[b] - slope * ub_left[b]
         orr[i] = right[b] - slope * ub_right[b]
-    c_left = np.median(ol)
-    c_right = np.median(orr)
+    c_left = _median_inplace(ol, n_match)
+    c_right = _median_inplace(orr, n_match)
     if not (c_left > 0.0 > c_right):
         return (5, 0.0, u, v, k, left, right, ub_left, ub_right, match, 0, 0, 0.0, 0.0,
                 0.0, 0.0)
@@ -550,8 +651,11 @@ def _one_sided_span(left, right, ub_left, ub_right, cl, cr, tol, min_w, max_w, m
 
 
 @njit(cache=True)
-def _refit(u, v, lo, hi, slope, c_left, c_right, tol, sup_l, sup_r, width):  # noqa: ANN001, ANN202
-    """``RocoExtractor._refit`` + ``_fit``: parallel-line least squares over the selection."""
+def _refit(u, v, lo, hi, slope, c_left, c_right, tol, sup_l, sup_r, width, sel):  # noqa: ANN001, ANN202
+    """``RocoExtractor._refit`` + ``_fit``: parallel-line least squares over the selection.
+
+    ``sel`` (int8, ``u.size``) is a work array: each point's side, 0 = not selected.
+    """
     nl = 0
     nr = 0
     sul = 0.0
@@ -559,8 +663,8 @@ def _refit(u, v, lo, hi, slope, c_left, c_right, tol, sup_l, sup_r, width):  # n
     sur = 0.0
     svr = 0.0
     n = u.size
-    sel = np.zeros(n, dtype=np.int8)
     for i in range(n):
+        sel[i] = 0
         if u[i] >= lo and u[i] <= hi:
             r = v[i] - slope * u[i]
             if abs(r - c_left) < tol:
@@ -609,40 +713,56 @@ def _refit(u, v, lo, hi, slope, c_left, c_right, tol, sup_l, sup_r, width):  # n
 
 
 @njit(cache=True)
-def _coverage2(u, r, c, c_alt, tol, cap, side_left, mid):  # noqa: ANN001, ANN202
-    """Lengths of corridor along which one side's points lie on ``r = c`` and on ``r = c_alt``.
+def _coverage_sides(u, r, c_l, alt_l, c_r, alt_r, tol, cap, mid):  # noqa: ANN001, ANN202
+    """Lengths of corridor along which each side's points lie on its two candidate lines.
 
     Consecutive points on a line (in scan order) add their distance along the corridor, at
     most ``cap``: a wall seen far ahead at grazing angles counts as fully as one close by.
-    Both lines in one pass over the points.
+    All four lines in one pass over the points (a ``nan`` line covers nothing). Returns
+    ``(left on c_l, left on alt_l, right on c_r, right on alt_r)``.
     """
-    cov = 0.0
-    cov_alt = 0.0
-    prev = np.nan
-    prev_alt = np.nan
+    cov_l = 0.0
+    cov_la = 0.0
+    cov_r = 0.0
+    cov_ra = 0.0
+    prev_l = np.nan
+    prev_la = np.nan
+    prev_r = np.nan
+    prev_ra = np.nan
     for i in range(u.size):
-        if (r[i] > mid) != side_left:
-            continue
-        if abs(r[i] - c) < tol:
-            if np.isfinite(prev):
-                cov += min(abs(u[i] - prev), cap)
-            prev = u[i]
-        if abs(r[i] - c_alt) < tol:
-            if np.isfinite(prev_alt):
-                cov_alt += min(abs(u[i] - prev_alt), cap)
-            prev_alt = u[i]
-    return cov, cov_alt
+        ri = r[i]
+        ui = u[i]
+        if ri > mid:
+            if abs(ri - c_l) < tol:
+                if np.isfinite(prev_l):
+                    cov_l += min(abs(ui - prev_l), cap)
+                prev_l = ui
+            if abs(ri - alt_l) < tol:
+                if np.isfinite(prev_la):
+                    cov_la += min(abs(ui - prev_la), cap)
+                prev_la = ui
+        else:
+            if abs(ri - c_r) < tol:
+                if np.isfinite(prev_r):
+                    cov_r += min(abs(ui - prev_r), cap)
+                prev_r = ui
+            if abs(ri - alt_r) < tol:
+                if np.isfinite(prev_ra):
+                    cov_ra += min(abs(ui - prev_ra), cap)
+                prev_ra = ui
+    return cov_l, cov_la, cov_r, cov_ra
 
 
 @njit(cache=True)
-def _longest_wall(u, v, slope, c_left, c_right, prm, lp):  # noqa: ANN001, ANN202
+def _longest_wall(u, v, slope, c_left, c_right, prm, lp, work):  # noqa: ANN001, ANN202
     """Per side, the wall-parallel line the side's points cover furthest (``wall_check``).
 
     A list entry per bin lets a recess close by (a niche, filling every bin) outvote the wall
     far ahead (a few points per metre at grazing angles), and the fit then sits on the
     niche's back. Candidates are the most frequent offsets ``min_depth`` to ``max_bump``
     behind or in front of the fitted wall; one that covers more of the corridor than the
-    fitted line (by the factor ``P_WALL_MARGIN``) is the wall.
+    fitted line (by the factor ``P_WALL_MARGIN``) is the wall. ``work`` is a float work
+    array (allocated here when it is shorter than ``u.size`` plus two histograms).
     """
     tol = prm[P_FIT_TOL]
     res = prm[P_RES]
@@ -652,26 +772,37 @@ def _longest_wall(u, v, slope, c_left, c_right, prm, lp):  # noqa: ANN001, ANN20
     max_bump = lp[L_MAX_BUMP]
     tol_q = int(prm[P_TOL_Q1])
     n = u.size
-    r = np.empty(n)
+    nq = int(max_bump / res) + 1
+    if work.size < n + 4 * nq + 2:
+        work = np.empty(n + 4 * nq + 2)
+    nh = 2 * nq + 1
+    r = work[:n]
     for i in range(n):
         r[i] = v[i] - slope * u[i]
     mid = 0.5 * (c_left + c_right)
-    nq = int(max_bump / res) + 1
-    out_l = c_left
-    out_r = c_right
+    # Both sides' offset histograms in one pass over the points.
+    hist_l = work[n:n + nh]
+    hist_r = work[n + nh:n + 2 * nh]
+    hist_l[:] = 0.0
+    hist_r[:] = 0.0
+    for i in range(n):
+        on_left = r[i] > mid
+        dev = (r[i] - c_left) if on_left else -(r[i] - c_right)  # > 0: behind the wall
+        if abs(dev) < min_depth or abs(dev) > max_bump:
+            continue
+        q = int(np.rint(dev / res)) + nq
+        if on_left:
+            hist_l[q] += 1.0
+        else:
+            hist_r[q] += 1.0
+    alt_l = np.nan  # each side's candidate line (nan: none)
+    alt_r = np.nan
     for side_left in (True, False):
-        c = c_left if side_left else c_right
-        sign = 1.0 if side_left else -1.0
-        hist = np.zeros(2 * nq + 1)
-        for i in range(n):
-            if (r[i] > mid) != side_left:
-                continue
-            dev = sign * (r[i] - c)  # > 0: behind the fitted wall
-            if abs(dev) < min_depth or abs(dev) > max_bump:
-                continue
-            hist[int(np.rint(dev / res)) + nq] += 1.0
+        hist = hist_l if side_left else hist_r
         if hist.sum() < 3.0:
             continue
+        c = c_left if side_left else c_right
+        sign = 1.0 if side_left else -1.0
         arg = _smooth_argmax(hist, tol_q)
         sw = 0.0
         sq = 0.0
@@ -681,12 +812,19 @@ def _longest_wall(u, v, slope, c_left, c_right, prm, lp):  # noqa: ANN001, ANN20
         c_alt = c + sign * (sq / sw) * res
         if side_left and not c_alt > 0.0 or not side_left and not c_alt < 0.0:
             continue
-        here, there = _coverage2(u, r, c, c_alt, tol, cap, side_left, mid)
-        if there > margin * here:
-            if side_left:
-                out_l = c_alt
-            else:
-                out_r = c_alt
+        if side_left:
+            alt_l = c_alt
+        else:
+            alt_r = c_alt
+    out_l = c_left
+    out_r = c_right
+    if alt_l == alt_l or alt_r == alt_r:
+        here_l, there_l, here_r, there_r = _coverage_sides(u, r, c_left, alt_l, c_right,
+                                                           alt_r, tol, cap, mid)
+        if alt_l == alt_l and there_l > margin * here_l:
+            out_l = alt_l
+        if alt_r == alt_r and there_r > margin * here_r:
+            out_r = alt_r
     return out_l, out_r
 
 
@@ -700,8 +838,9 @@ def solve(x_m, y_m, theta0, seeded, prm, lp):  # noqa: ANN001, ANN201 - numba ke
     """
     n_all = x_m.size
     max_along = prm[P_MAX_ALONG]
-    x = np.empty(n_all)
-    y = np.empty(n_all)
+    xy = np.empty(2 * n_all)
+    x = xy[:n_all]
+    y = xy[n_all:]
     n = 0
     for i in range(n_all):
         a = x_m[i]
@@ -712,11 +851,23 @@ def solve(x_m, y_m, theta0, seeded, prm, lp):  # noqa: ANN001, ANN201 - numba ke
         n += 1 if (abs(a) < max_along) & (abs(b) < max_along) else 0
     x = x[:n]
     y = y[:n]
-    e = np.empty(0)
-    ek = np.empty(0, dtype=np.intp)
     if n < int(prm[P_MIN_POINTS]):
+        e = xy[:0]
+        ek = np.empty(0, dtype=np.intp)
         return (7 if n == 0 else 8, float(n), 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, e, e, ek, e, e,
                 e, e)
+    # One workspace for all passes: a pass spans at most 2 r_max + a bin along the corridor.
+    r2 = 0.0
+    for i in range(n):
+        r2 = max(r2, x[i] * x[i] + y[i] * y[i])
+    r_max = math.sqrt(r2)
+    nb_cap = int((2.0 * r_max + 2.0 * prm[P_BIN]) / prm[P_BIN]) + 4
+    n_side = int(r_max / prm[P_RES]) + 4
+    fw, iw, bw = _pass_workspace(n, nb_cap, n_side, int(prm[P_HI_Q]) - int(prm[P_LO_Q]) + 1)
+    e = fw[:0]  # the empty arrays of the "no corridor" returns
+    ek = iw[:0]
+    sel = np.empty(n, dtype=np.int8)  # the refits' selection
+    lw = np.empty(n + 4 * (int(lp[L_MAX_BUMP] / prm[P_RES]) + 1) + 2)  # the wall check's
     theta = theta0
     if prm[P_TANGENT] > 0.0 and not seeded:
         theta = tangent_seed(x, y, theta, int(prm[P_MIN_POINTS]), prm[P_MAX_ORIENT])
@@ -725,7 +876,7 @@ def solve(x_m, y_m, theta0, seeded, prm, lp):  # noqa: ANN001, ANN201 - numba ke
     bin_m = prm[P_BIN]
     for i in range(rounds):
         (status, value, u, v, k, left, right, ub_left, ub_right, match, kmin, kmax, width,
-         slope, c_left, c_right) = _one_pass(x, y, theta, prm)
+         slope, c_left, c_right) = _one_pass(x, y, theta, prm, fw, iw, bw, n_side)
         if status != 0:
             return (status, value, theta, 0.0, 0.0, 0.0, 0.0, 0, 0, e, e, ek, e, e, e, e)
         if fit:
@@ -735,10 +886,10 @@ def solve(x_m, y_m, theta0, seeded, prm, lp):  # noqa: ANN001, ANN201 - numba ke
             sup_r = np.inf
             for _ in range(2):
                 slope, c_left, c_right, sup_l, sup_r, width = _refit(
-                    u, v, lo, hi, slope, c_left, c_right, prm[P_FIT_TOL], sup_l, sup_r, width
+                    u, v, lo, hi, slope, c_left, c_right, prm[P_FIT_TOL], sup_l, sup_r, width, sel
                 )
             if prm[P_WALL_MARGIN] > 0.0:
-                cl, cr = _longest_wall(u, v, slope, c_left, c_right, prm, lp)
+                cl, cr = _longest_wall(u, v, slope, c_left, c_right, prm, lp, lw)
                 if cl != c_left or cr != c_right:
                     c_left = cl
                     c_right = cr
@@ -760,7 +911,7 @@ def solve(x_m, y_m, theta0, seeded, prm, lp):  # noqa: ANN001, ANN201 - numba ke
                     for _ in range(2):
                         slope, c_left, c_right, sup_l, sup_r, width = _refit(
                             u, v, lo, hi, slope, c_left, c_right, prm[P_FIT_TOL], sup_l,
-                            sup_r, width,
+                            sup_r, width, sel,
                         )
             if min(sup_l, sup_r) < 0.5 * prm[P_MIN_SPAN]:
                 return (6, 0.0, theta, 0.0, 0.0, 0.0, 0.0, 0, 0, e, e, ek, e, e, e, e)
@@ -799,9 +950,17 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
     want = lp[L_WANT] > 0.0
     out = np.empty((16, 6))
     n_out = 0
-    r_pt = np.empty(n)  # the point's offset from the centre frame line: v - slope * u
-    dev_l = np.empty(n)
-    dev_r = np.empty(n)
+    nb = left.size
+    # One workspace per call, carved into views (an allocation costs more than its use).
+    fw = np.empty(8 * n + 2 * nb + 4)
+    r_pt = fw[:n]  # the point's offset from the centre frame line: v - slope * u
+    dev_l = fw[n:2 * n]
+    dev_r = fw[2 * n:3 * n]
+    buf = fw[3 * n:4 * n]
+    wall_buf = fw[4 * n:5 * n]
+    scratch = fw[5 * n:6 * n]
+    vs = fw[6 * n:7 * n]
+    us = fw[7 * n:8 * n]
     mid = 0.5 * (c_left + c_right)
     for i in range(n):
         r_pt[i] = v[i] - slope * u[i]
@@ -811,22 +970,20 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
     # End of corridor: points across the corridor in neighbouring bins, without a wide gap.
     clear = max_bump
     band = (c_left - c_right) - 2.0 * clear
-    nb = left.size
     n_in = 0
     for i in range(n):
-        if dev_l[i] < -clear and dev_r[i] < -clear:
-            n_in += 1
+        n_in += 1 if (dev_l[i] < -clear) & (dev_r[i] < -clear) else 0
     if band > 0.2 and n_in >= int(lp[L_END_POINTS]):
-        vmax = np.full(nb + 2, -np.inf)
-        vmin = np.full(nb + 2, np.inf)
+        vmax = fw[8 * n:8 * n + nb + 2]
+        vmin = fw[8 * n + nb + 2:8 * n + 2 * nb + 4]
+        vmax[:] = -np.inf
+        vmin[:] = np.inf
         for i in range(n):
             if dev_l[i] < -clear and dev_r[i] < -clear:
                 b = k[i] + 1
                 vmax[b] = max(vmax[b], r_pt[i])
                 vmin[b] = min(vmin[b], r_pt[i])
         tried = 0
-        vs = np.empty(n)
-        us = np.empty(n)
         for kk in range(nb):
             if tried >= 3:
                 break
@@ -843,13 +1000,14 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
                     m += 1
             if m < int(lp[L_END_POINTS]):
                 continue
-            srt = np.sort(vs[:m])
+            srt = vs[:m]
+            srt.sort()
             gap = 0.0
             for j in range(m - 1):
                 gap = max(gap, srt[j + 1] - srt[j])
             if gap > 0.3 * band:
                 continue
-            u_end = np.median(us[:m])
+            u_end = _median_inplace(us, m)
             n_beyond = 0
             for i in range(n):
                 if (abs(dev_l[i]) < min_depth or abs(dev_r[i]) < min_depth) and (
@@ -867,31 +1025,34 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
                 out[n_out, 5] = 0.0
                 n_out += 1
             break
-    bump = np.zeros(n, dtype=np.bool_)
+    bw = np.zeros(2 * n, dtype=np.bool_)
+    bump = bw[:n]
     if not want:
         return out[:n_out], until, bump
-    pts = np.zeros(n, dtype=np.bool_)
-    buf = np.empty(n)
-    sel = np.empty(n, dtype=np.intp)  # the indices of the points in pts
+    pts = bw[n:]
+    iw = np.empty(2 * n + 7 * nb + 1, dtype=np.intp)
+    sel = iw[:n]  # the indices of the points in pts
     n_prev = 0
     # The points bucketed by bin (a counting sort), so a run visits only its own bins.
-    bstart = np.zeros(nb + 1, dtype=np.intp)
+    bstart = iw[n:n + nb + 1]
+    bstart[:] = 0
     for i in range(n):
         bstart[k[i] + 1] += 1
     for b in range(nb):
         bstart[b + 1] += bstart[b]
-    order = np.empty(n, dtype=np.intp)
-    fill = bstart[:-1].copy()
+    order = iw[n + nb + 1:2 * n + nb + 1]
+    fill = iw[2 * n + nb + 1:2 * n + 2 * nb + 1]
+    fill[:] = bstart[:-1]
     for i in range(n):
         order[fill[k[i]]] = i
         fill[k[i]] += 1
-    # Work arrays of the two sides (allocated once; each side overwrites what it reads).
-    idx = np.empty(nb, dtype=np.intp)
-    lab = np.empty(nb, dtype=np.intp)
-    run_of_bin = np.empty(nb, dtype=np.intp)
-    starts = np.empty(nb, dtype=np.intp)
-    ends = np.empty(nb, dtype=np.intp)
-    wall_buf = np.empty(n)
+    # Work arrays of the two sides (carved once; each side overwrites what it reads).
+    o = 2 * n + 2 * nb + 1
+    idx = iw[o:o + nb]
+    lab = iw[o + nb:o + 2 * nb]
+    run_of_bin = iw[o + 2 * nb:o + 3 * nb]
+    starts = iw[o + 3 * nb:o + 4 * nb]
+    ends = iw[o + 4 * nb:o + 5 * nb]
     for side in (1, 2):
         sign = 1.0 if side == 1 else -1.0
         lst = left if side == 1 else right
@@ -899,25 +1060,22 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
         c_wall = c_left if side == 1 else c_right
         dev_pts = dev_l if side == 1 else dev_r
         # The runs of bins behind (+1) or in front of (-1) this wall.
+        # Branch-free (unconditional stores, the count advances for the bins kept).
         m = 0
+        u_stop = until - 0.2
         for b in range(nb):
             d = sign * (lst[b] - (slope * ub[b] + c_wall))
-            if np.isfinite(d) and d >= -max_bump and ub[b] < until - 0.2:
-                idx[m] = b
-                m += 1
+            idx[m] = b
+            lab[m] = 1 if d >= min_depth else (-1 if d <= -min_depth else 0)
+            m += 1 if (d >= -max_bump) & (ub[b] < u_stop) & (abs(d) < np.inf) else 0
         if m < 2:
             continue
-        for j in range(m):
-            b = idx[j]
-            d = sign * (lst[b] - (slope * ub[b] + c_wall))
-            lab[j] = 1 if d >= min_depth else (-1 if d <= -min_depth else 0)
         # This side's wall points, sorted along the corridor (for the edges of the runs).
         n_wall = 0
+        left_side = side == 1
         for i in range(n):
-            on_side = (r_pt[i] > mid) if side == 1 else not (r_pt[i] > mid)
-            if on_side and abs(dev_pts[i]) < min_depth:
-                wall_buf[n_wall] = u[i]
-                n_wall += 1
+            wall_buf[n_wall] = u[i]
+            n_wall += 1 if ((r_pt[i] > mid) == left_side) & (abs(dev_pts[i]) < min_depth) else 0
         wall_u = wall_buf[:n_wall]  # scanned once per run (a sort mispredicts more)
         for t in range(n_prev):
             pts[sel[t]] = False
@@ -978,10 +1136,10 @@ def landmarks(u, v, k, left, right, ub_left, ub_right, slope, c_left, c_right, l
                 n_pts, first, last, i_first, n_core = _drop_isolated(
                     u, dev_pts, pts, sel, n_pts, run_of_bin, k, r, buf)
                 n_prev = n_pts
-            if not _accept_run(u, r_pt, dev_pts, pts, sel, n_pts, n_run_around, first, last,
-                               buf, n_core, lb, lp):
+            depth = _accept_run(u, r_pt, dev_pts, pts, sel, n_pts, n_run_around, first, last,
+                                buf, n_core, lb, lp, scratch)
+            if depth != depth:  # nan: rejected
                 continue
-            depth = np.median(buf[:n_core])
             if lb == -1:
                 for t in range(n_pts):
                     bump[sel[t]] = True
@@ -1101,32 +1259,32 @@ def _drop_isolated(u, dev_pts, pts, sel, n_pts, run_of_bin, k, r, buf):  # noqa:
 
 @njit(cache=True)
 def _accept_run(u, r_pt, dev_pts, pts, sel, n_pts, n_run_around, first, last, buf, n_core,
-                lb, lp):  # noqa: ANN001, ANN202 - numba kernel
+                lb, lp, scratch):  # noqa: ANN001, ANN202 - numba kernel
     """The tests a run's points must pass to be a landmark (``buf[:n_core]``: core depths).
 
     Enough points, most of the run's points off the wall, densely enough sampled to place
-    it; a bump also needs a flat face (its depths are replaced by their deviations) and must
-    hang on the wall.
+    it; a bump also needs a flat face and must hang on the wall. Returns the run's depth
+    (the median of ``buf[:n_core]``, which is reordered; ``scratch`` takes the deviations),
+    ``nan`` when the run is rejected.
     """
     if n_pts < int(lp[L_MIN_POINTS]):
-        return False
+        return np.nan
     if n_pts < lp[L_MIN_SHARE] * n_run_around:
-        return False  # a few noisy extremes, not a step in the wall
+        return np.nan  # a few noisy extremes, not a step in the wall
     if (last - first) > lp[L_MAX_SPACING] * (n_pts - 1):
-        return False  # too sparsely sampled to place it
+        return np.nan  # too sparsely sampled to place it
     if n_core == 0:
-        return False
+        return np.nan
+    depth = _median_inplace(buf, n_core)
     if lb == -1:
-        depth = np.median(buf[:n_core])
-        dev = np.empty(n_core)
         for j in range(n_core):
-            dev[j] = abs(buf[j] - depth)
-        if np.median(dev) > lp[L_FLATNESS]:
-            return False  # a round or ragged face: an obstacle by the wall, not a bump
+            scratch[j] = abs(buf[j] - depth)
+        if _median_inplace(scratch, n_core) > lp[L_FLATNESS]:
+            return np.nan  # a round or ragged face: an obstacle by the wall, not a bump
         if _free_standing(u, r_pt, dev_pts, pts, sel, n_pts, lp[L_MAX_BUMP],
                           lp[L_ATTACH_GAP]):
-            return False  # its face runs on into the corridor: an object, not a bump
-    return True
+            return np.nan  # its face runs on into the corridor: an object, not a bump
+    return depth
 
 
 @njit(cache=True)
@@ -1199,8 +1357,8 @@ def _free_standing(u, r_pt, dev_pts, pts, sel, n_sel, max_bump, gap):  # noqa: A
 
 
 @njit(cache=True)
-def obstacles(u, w, keep, left_m, right_m, until_u, op):  # noqa: ANN001, ANN201
-    """``find_obstacles`` over the kept points (``w`` = offset from the wall-parallel line).
+def obstacles(u, w, skip, left_m, right_m, until_u, op):  # noqa: ANN001, ANN201
+    """``find_obstacles`` over the points not in ``skip`` (``w``: offset from the walls' line).
 
     ``op``: margin, gap, min_points, person_max, robot_max. Returns rows ``(cu, cv, extent,
     class 0 person / 1 robot / 2 unknown, target_u, target_v, nearest)`` in the pass frame.
@@ -1209,11 +1367,12 @@ def obstacles(u, w, keep, left_m, right_m, until_u, op):  # noqa: ANN001, ANN201
     gap = op[1]
     min_points = int(op[2])
     n = u.size
-    pu = np.empty(n)
-    pv = np.empty(n)
+    puv = np.empty(2 * n)
+    pu = puv[:n]
+    pv = puv[n:]
     m = 0
     for i in range(n):
-        if not keep[i]:
+        if skip[i]:
             continue
         if w[i] < left_m - margin and w[i] > right_m + margin and u[i] > 0.05 and u[i] < until_u:
             pu[m] = u[i]
@@ -1307,18 +1466,19 @@ def features_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want):  # noqa: ANN00
         return out
     u_max = max(ub_left[kmax], ub_right[kmax])
     u_min = min(ub_left[kmin], ub_right[kmin])
-    records = np.empty((0, 6))
-    rows = np.empty((0, 7))
     if want > 0:
         records, until, bump = landmarks(u, v, k, left, right, ub_left, ub_right, slope,
                                          c_left, c_right, lp)
         if op[5] > 0.0:
             w = np.empty(u.size)
-            keep = np.empty(u.size, dtype=np.bool_)
             for i in range(u.size):
                 w[i] = v[i] - slope * u[i]
-                keep[i] = not bump[i]
-            rows = obstacles(u, w, keep, c_left, c_right, until - 0.15, op)
+            rows = obstacles(u, w, bump, c_left, c_right, until - 0.15, op)
+        else:
+            rows = np.empty((0, 7))
+    else:
+        records = np.empty((0, 6))
+        rows = np.empty((0, 7))
     n_lm = records.shape[0]
     n_ob = rows.shape[0]
     out = np.empty(N_HEAD + LM_COLS * n_lm + OB_COLS * n_ob)

@@ -4,6 +4,10 @@
   cell edges and around the peak: its seed must equal the all-libm reference bit for bit.
 - :func:`plugins.features.roco_landmarks.builder` fills a frozen dataclass's ``__dict__``:
   the objects must equal (and behave like) the constructor's.
+- :func:`plugins.features.roco_jit._median_inplace` selects in place instead of copying:
+  its median must be ``np.median``'s bit for bit.
+- :func:`plugins.features.roco_jit._one_pass` works in views of a workspace and replaces a
+  workspace too small for its bins: the pass must not depend on the workspace given.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from feature_scenes import corridor_segments, scan_of
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from numba import njit
 
 from executive.datatypes import (
     Features,
@@ -28,7 +33,13 @@ from executive.datatypes import (
     ZoneState,
 )
 from plugins.features.roco import RocoExtractor
-from plugins.features.roco_jit import _atan_ratio_deg, tangent_seed
+from plugins.features.roco_jit import (
+    _atan_ratio_deg,
+    _median_inplace,
+    _one_pass,
+    _pass_workspace,
+    tangent_seed,
+)
 from plugins.features.roco_landmarks import builder
 
 
@@ -180,3 +191,44 @@ def test_extract_results_are_plain_features_objects():
     assert f.corridor
     assert f == dataclasses.replace(f)  # the constructor rebuilds an equal object
     assert set(vars(f)) == {fl.name for fl in dataclasses.fields(Features)}
+
+
+@njit(cache=False)
+def _numba_median(values: np.ndarray, n: int) -> float:
+    return np.median(values[:n])
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    values=hnp.arrays(np.float64, st.integers(1, 200),
+                      elements=st.floats(-5.0, 5.0, allow_nan=False)
+                      | st.sampled_from([0.0, -0.0, 1.0, 1.0 + 2e-16, -2.5])),
+    data=st.data(),
+)
+def test_property_median_inplace_is_numpys_median(values, data):
+    n = data.draw(st.integers(1, values.size))
+    work = values.copy()
+    got = _median_inplace(work, n)
+    want = _numba_median(values, n)  # what the kernels took before (numba's np.median)
+    assert got == want  # the same order statistic (of 0.0 and -0.0 either may come back)
+    assert got == np.median(values[:n])
+    assert sorted(work[:n]) == sorted(values[:n])  # reordered, nothing lost
+    assert np.array_equal(work[n:], values[n:])  # the rest is untouched
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 23.0])
+def test_pass_does_not_depend_on_its_workspace(yaw_deg):
+    scan = scan_of(corridor_segments(2.4), Pose(0.0, -0.3, math.radians(yaw_deg)),
+                   noise_std_m=0.02, seed=7)
+    ok = np.isfinite(scan.x_m) & np.isfinite(scan.y_m)
+    x = np.ascontiguousarray(scan.x_m[ok])
+    y = np.ascontiguousarray(scan.y_m[ok])
+    prm = RocoExtractor()._prm
+    roomy = _one_pass(x, y, 0.1, prm, *_pass_workspace(x.size, 2000, 3000, 600), 3000)
+    tiny = _one_pass(x, y, 0.1, prm, *_pass_workspace(x.size, 1, 1, 1), 1)  # replaced
+    assert roomy[0] == 0 == tiny[0]
+    for a, b in zip(roomy, tiny, strict=True):
+        if isinstance(a, np.ndarray):
+            assert np.array_equal(a, b)
+        else:
+            assert a == b
