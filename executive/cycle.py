@@ -35,6 +35,7 @@ from executive.context import RobotContext
 from executive.datalayer import DataLayer
 from executive.datatypes import (
     Features,
+    FuzzyStateVariable,
     MotionCommand,
     Pose,
     PoseCorrection,
@@ -107,6 +108,34 @@ def _branch_lateral(corridor: Any, along_m: float) -> float | None:
         if abs(point[0] - along_m) <= 0.5:
             return max(-room_m, min(room_m, point[1]))
     return None
+
+#: An advice given at one place (``at_m`` without ``until_m``) holds this close to it (m).
+ADVICE_AT_M = 1.0
+
+
+def active_advice(advice: Sequence[FuzzyStateVariable], corridor: int | None,
+                  along_m: float) -> tuple[FuzzyStateVariable, ...]:
+    """The advice that holds where the robot is (the paper: an advice is given *in a
+    corridor*; the local planner gives most of them for a stretch of it).
+
+    An advice holds in its corridor (``corridor`` ``None``: in every one); with ``at_m``
+    and ``until_m`` only on that stretch (either order: the travel direction), with
+    ``at_m`` alone within :data:`ADVICE_AT_M` of it; without either, all along.
+    """
+    out = []
+    for a in advice:
+        if a.corridor is not None and a.corridor != corridor:
+            continue
+        if a.at_m is not None:
+            if a.until_m is not None:
+                lo, hi = min(a.at_m, a.until_m), max(a.at_m, a.until_m)
+                if not lo <= along_m <= hi:
+                    continue
+            elif abs(along_m - a.at_m) > ADVICE_AT_M:
+                continue
+        out.append(a)
+    return tuple(out)
+
 
 def _rear_clear(processed: Any) -> bool:
     """Nothing in view in the field :data:`RECOVER_REAR_M` deep behind the body (no scan:
@@ -381,7 +410,9 @@ class Executive:
                 return MotionCommand(-speed, omega, now_s, "reversing")
         command = self.navigator.command(features, verdict, distance_to_go_m=to_go,
                                          heading_error_rad=heading_error,
-                                         advice=target.advice, now_s=now_s, active=moving)
+                                         advice=active_advice(target.advice, state.corridor,
+                                                              state.along_m),
+                                         now_s=now_s, active=moving)
         if self._lateral_rad and command.v_mps > 0.0 and command.mode == "autonomous":
             # back into the corridor's band: the navigator follows the walls' direction
             limit = self.navigator.max_omega_radps

@@ -250,6 +250,8 @@ class Obstacle:
 
     ``alternate_orientation_rad`` steers through the centre of the wider gap beside it;
     ``implied_zone`` is the zone state its distance implies, to cross-check layer I.
+    ``right_gap_m`` / ``left_gap_m`` are the free widths between it and the right / left
+    wall, across the corridor (``nan``: not measured) — what a robot needs to pass it.
     """
 
     x_m: float
@@ -258,6 +260,8 @@ class Obstacle:
     cls: ObstacleClass = ObstacleClass.UNKNOWN
     alternate_orientation_rad: float | None = None
     implied_zone: ZoneState = ZoneState.FREE
+    right_gap_m: float = math.nan
+    left_gap_m: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ import contextlib
 import io
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import cast
 
 import simpful
@@ -63,6 +64,26 @@ REVERSE_SPEED_MPS = 0.15
 #: Where the features' navigation orientation and the target's direction disagree by more
 #: than this, the features see another corridor (a junction): steer by the target direction.
 FEATURE_AGREE_RAD = 0.35
+#: Lane keeping (:func:`pass_lane`): the body's half width, the gap kept to things passed,
+#: the least distance of the centre line from a wall, how far ahead obstacles shape the
+#: lane, and the look-ahead of the point on the lane the PID steers for (m).
+HALF_WIDTH_M = 0.3
+PASS_GAP_M = 0.15
+LANE_WALL_M = 0.5
+PASS_AHEAD_M = 5.0
+LANE_LOOKAHEAD_M = 1.5
+#: A corridor this wide has room for two robots side by side on its centre line; there,
+#: "centred" is HALF_LANE_M right of the centre line (m).
+TWO_LANES_M = 3.0
+HALF_LANE_M = 0.5
+#: The keep-right line blocked this long, the robot leaves it to pass (s); crossing in front
+#: of something on the way to the lane, it creeps (m/s).
+PASS_WAIT_S = 5.0
+NUDGE_M = 0.3
+CREEP_MPS = 0.2
+#: This close (centre to the obstacle's face) to what blocks the keep-right line, the robot
+#: stops and waits (mode ``waiting``): 0.8 m before its front edge, clear of the fields.
+WAIT_AT_M = 1.2
 
 INF = math.inf
 Term = tuple[float, float, float, float]
@@ -237,6 +258,116 @@ class Pid:
         return max(-self.limit, min(self.limit, out))
 
 
+@dataclass(frozen=True)
+class Lane:
+    """Where to drive across the corridor, and what is in the way there.
+
+    ``lane_m`` is the distance of the robot's centre line from the right wall;
+    ``obstacle_m`` the distance ahead of the nearest obstacle on the lane (``inf``: none),
+    ``side`` which side of the robot it is on (+1 left, -1 right, 0 none); ``sweep_m`` the
+    nearest obstacle in the band the body crosses on its way to the lane (a robot coming
+    head-on while we move over: pass it slowly); ``passing`` whether the lane left the
+    keep-right line to pass something; ``blocked`` whether the keep-right line is blocked.
+    """
+
+    lane_m: float
+    obstacle_m: float = math.inf
+    side: float = 0.0
+    sweep_m: float = math.inf
+    passing: bool = False
+    blocked: bool = False
+
+
+def pass_lane(features: Features, keep_m: float, *, may_pass: bool = True,
+              half_width_m: float = HALF_WIDTH_M, gap_m: float = PASS_GAP_M,
+              wall_m: float = LANE_WALL_M, ahead_m: float = PASS_AHEAD_M) -> Lane | None:
+    """The lane to drive in: the keep-right line ``keep_m`` off the right wall, moved aside
+    just enough to pass what stands in the corridor ahead.
+
+    Every obstacle less than ``ahead_m`` ahead (or beside the body) blocks the centre-line
+    positions closer than ``half_width_m`` plus ``gap_m`` to its points across the corridor
+    (from the gaps to the walls the extractor measured; else its size taken as its width
+    around its centre). Two robots
+    meeting in a 2 m corridor both stay on their keep-right lines (0.5 m off the right
+    wall: 0.46 m between the bodies) and pass at speed. Where the keep-right line is
+    blocked, the robot keeps it and waits (the obstacle on it sets the speed) unless
+    ``may_pass``: then the lane is the free position nearest the keep-right line that keeps
+    ``wall_m`` off both walls — the navigator allows that after :data:`PASS_WAIT_S`, so a
+    robot coming on the wrong side has time to move over to its own right first, and the
+    two do not dodge into each other. A shift of at most :data:`NUDGE_M` (past something
+    standing by the wall) is taken at once. ``None``: no walls to measure from. O(obstacles) —
+    ROCO reports a handful per scan.
+    """
+    right_m, width_m = features.right_wall_m, features.width_m
+    wall = features.wall_orientation_rad
+    if not (math.isfinite(right_m) and math.isfinite(width_m) and math.isfinite(wall)):
+        return None
+    c, s = math.cos(wall), math.sin(wall)
+    low_m, high_m = wall_m, width_m - wall_m
+    if low_m > high_m:
+        low_m = high_m = width_m / 2.0
+    blocked: list[tuple[float, float, float, float]] = []  # (from, to, ahead, offset)
+    for obstacle in features.obstacles:
+        ahead = obstacle.x_m * c + obstacle.y_m * s
+        if not -half_width_m < ahead < ahead_m:
+            continue
+        offset = right_m - obstacle.x_m * s + obstacle.y_m * c  # off the right wall
+        if math.isfinite(obstacle.right_gap_m) and math.isfinite(obstacle.left_gap_m):
+            # its points' extent across the corridor (the extractor measured the gaps)
+            lo = obstacle.right_gap_m - half_width_m - gap_m
+            hi = width_m - obstacle.left_gap_m + half_width_m + gap_m
+        else:  # only its size: as wide as it is long
+            reach = obstacle.extent_m / 2.0 + half_width_m + gap_m
+            lo, hi = offset - reach, offset + reach
+        blocked.append((lo, hi, ahead, offset))
+
+    def is_free(x: float) -> bool:
+        return not any(lo < x < hi for lo, hi, _, _ in blocked)
+
+    keep = min(max(keep_m, low_m), high_m)
+    keep_free = is_free(keep)
+    lane_m = keep
+    if not keep_free:
+        free = [edge for lo, hi, _, _ in blocked for edge in (lo, hi)
+                if low_m <= edge <= high_m and is_free(edge)]
+        if free:
+            nearest = min(free, key=lambda x: (abs(x - keep), x))
+            if may_pass or abs(nearest - keep) <= NUDGE_M:
+                lane_m = nearest  # a nudge past something by the wall needs no wait
+    obstacle_m = sweep_m = math.inf
+    side = 0.0
+    sweep_lo, sweep_hi = min(right_m, lane_m), max(right_m, lane_m)
+    for lo, hi, ahead, offset in blocked:
+        if ahead <= 0.0:
+            continue
+        if lo < lane_m < hi:
+            if ahead < obstacle_m:
+                obstacle_m, side = ahead, math.copysign(1.0, offset - right_m)
+        elif lo < sweep_hi and hi > sweep_lo:
+            sweep_m = min(sweep_m, ahead)
+    return Lane(lane_m, obstacle_m, side, sweep_m, passing=abs(lane_m - keep) > 1e-9,
+                blocked=not keep_free)
+
+
+def centre_line_m(width_m: float) -> float:
+    """Where "drive centred" puts the robot, off the right wall: the centre of a corridor,
+    but in one wide enough for two lanes (:data:`TWO_LANES_M`, a hall) a lane's width right
+    of it, so two robots crossing a hall on its "centre line" pass each other."""
+    if width_m >= TWO_LANES_M:
+        return width_m / 2.0 - HALF_LANE_M
+    return width_m / 2.0
+
+
+def _nearest_ahead(features: Features) -> tuple[float, float]:
+    """Distance and side (+1 left, -1 right) of the nearest obstacle ahead (no walls known)."""
+    obstacle_m, side = math.inf, 0.0
+    for obstacle in features.obstacles:
+        d = math.hypot(obstacle.x_m, obstacle.y_m)
+        if obstacle.x_m > 0 and d < obstacle_m:
+            obstacle_m, side = d, math.copysign(1.0, obstacle.y_m)
+    return obstacle_m, side
+
+
 def _strength(advice: Sequence[FuzzyStateVariable], kind: Advice) -> float:
     return max((a.strength for a in advice if a.advice == kind), default=0.0)
 
@@ -253,6 +384,22 @@ class FuzzyNavigator:
         self.speed_rules = speed_rules()
         self.steer_rules = steer_rules()
         self._last_s: float | None = None
+        self._blocked_since_s: float | None = None
+        self._blocked_seen_s = 0.0
+
+    def _may_pass(self, now_s: float) -> bool:
+        """Whether the keep-right line has been blocked for :data:`PASS_WAIT_S`."""
+        return self._blocked_since_s is not None and now_s - self._blocked_since_s >= PASS_WAIT_S
+
+    def _lane_blocked(self, lane: Lane | None, now_s: float) -> None:
+        # a scan or two without the obstacle (ROCO's clusters flicker) does not restart
+        # the wait; a second free does
+        if lane is not None and lane.blocked:
+            if self._blocked_since_s is None:
+                self._blocked_since_s = now_s
+            self._blocked_seen_s = now_s
+        elif self._blocked_since_s is not None and now_s - self._blocked_seen_s > 1.0:
+            self._blocked_since_s = None
 
     def command(
         self,
@@ -304,23 +451,38 @@ class FuzzyNavigator:
             return MotionCommand(v if distance_to_go_m > 0.3 else 0.0, omega, now_s)
         heading = features.navigation_orientation_rad
         heading = heading_error_rad if not math.isfinite(heading) else heading
-        if given and abs(heading - heading_error_rad) > FEATURE_AGREE_RAD:
+        walls_rule = not (given and abs(heading - heading_error_rad) > FEATURE_AGREE_RAD)
+        if not walls_rule:
             heading = heading_error_rad  # the walls in view are another corridor's
-        obstacle_m, side = math.inf, 0.0
-        for obstacle in features.obstacles:
-            d = math.hypot(obstacle.x_m, obstacle.y_m)
-            if obstacle.x_m > 0 and d < obstacle_m:
-                obstacle_m, side = d, math.copysign(1.0, obstacle.y_m)
         centre = _strength(advice, Advice.CENTRE)
         keep_m = self.keep_right_m
         if math.isfinite(features.width_m):
-            keep_m = (1.0 - centre) * keep_m + centre * features.width_m / 2.0
-        right_m = features.right_wall_m
-        wall_error = (right_m - keep_m) if math.isfinite(right_m) else 0.0
+            keep_m = (1.0 - centre) * keep_m + centre * centre_line_m(features.width_m)
+        lane = (pass_lane(features, keep_m, may_pass=self._may_pass(now_s))
+                if walls_rule else None)
+        self._lane_blocked(lane, now_s)
+        if lane is not None:
+            # follow the lane: steer for a point LANE_LOOKAHEAD_M ahead on it, along the walls
+            heading = features.wall_orientation_rad - math.atan2(
+                features.right_wall_m - lane.lane_m, LANE_LOOKAHEAD_M)
+            obstacle_m = lane.obstacle_m
+        else:
+            obstacle_m, side = _nearest_ahead(features)
+            right_m = features.right_wall_m
+            wall_error = (right_m - keep_m) if math.isfinite(right_m) else 0.0
         o = min(obstacle_m, 50.0)
-        omega = self.pid.step(heading, dt_s) + self.steer_rules.infer((wall_error, side, o))
+        omega = self.pid.step(heading, dt_s)
+        if lane is None:  # the lane already keeps right and passes obstacles by side
+            omega += self.steer_rules.infer((wall_error, side, o))
         omega = max(-self.max_omega_radps, min(self.max_omega_radps, omega))
         v = self.speed_rules.infer((o, abs(heading), min(distance_to_go_m, 50.0)))
+        if lane is not None and lane.sweep_m < PASS_AHEAD_M:
+            v = min(v, CREEP_MPS)  # moving over in front of something: slowly
+        if lane is not None and lane.blocked and not lane.passing and (
+                lane.obstacle_m < WAIT_AT_M) and not self._may_pass(now_s):
+            # held up on the keep-right line: wait for it to clear before passing (after
+            # PASS_WAIT_S with no lane free either, the robot counts as blocked: recovery)
+            return MotionCommand(0.0, 0.0, now_s, "waiting")
         v *= 1.0 - 0.5 * _strength(advice, Advice.SLOW)
         v = min(v, self.max_speed_mps)
         if verdict is not None and verdict.state == ZoneState.WARNING:

@@ -8,7 +8,8 @@ previous orientation. ``--json`` prints one object per scan with the keys ``stam
 ``corridor``, ``reason`` (when no corridor), ``width_m``, ``wall_orientation_deg``,
 ``robot_orientation_deg``, ``navigation_orientation_deg``, ``quality_m``, ``landmarks``
 (``type``, ``x_m``, ``y_m``, ``extent_m``) and ``obstacles`` (``x_m``, ``y_m``,
-``extent_m``, ``class``), ``null`` for nan. Without ``--json`` one readable line per scan.
+``extent_m``, ``class``, ``right_gap_m``, ``left_gap_m``: the free widths beside it to the
+walls), ``null`` for nan. Without ``--json`` one readable line per scan.
 """
 
 from __future__ import annotations
@@ -113,7 +114,8 @@ def features_record(result: Features) -> dict[str, Any]:
         ],
         obstacles=[
             {"x_m": _num(ob.x_m), "y_m": _num(ob.y_m), "extent_m": _num(ob.extent_m),
-             "class": str(ob.cls)}
+             "class": str(ob.cls), "right_gap_m": _num(ob.right_gap_m),
+             "left_gap_m": _num(ob.left_gap_m)}
             for ob in result.obstacles
         ],
     )

@@ -59,6 +59,9 @@ HAND_OVER_BELOW = 0.15
 STUCK_S = 120.0
 #: A robot whose layer III has been lost this long is taken out of service (s).
 LOST_S = 60.0
+#: The next robot is sent to a pickup place once the one before has its item on board and
+#: is this far from the place (m).
+PICKUP_CLEAR_M = 5.0
 #: The label suffix of a robot's estimated path on the plots.
 ESTIMATED = "(estimated)"
 RETRY_DELAY_S = 120.0
@@ -388,11 +391,13 @@ class MissionServer:
         by_name = {a.name: a for a in free}
         taken: set[str] = set()
         # One robot at a time on its way to a pickup place (the post room, the kitchen):
-        # the next one is sent when the item is on board, so they do not queue in the
-        # corridor in front of the door, blocking each other.
+        # the next one is sent when the item is on board and the robot has driven
+        # PICKUP_CLEAR_M away, so they do not queue in the corridor in front of the door,
+        # blocking each other (a robot turning round there after the pickup among them).
         self._pickups = {self.book.get(a.task.job).pickup for a in agents
                          if a.busy and a.task is not None and a.task.kind == "job"
-                         and a.task.job is not None and not a.picked}
+                         and a.task.job is not None
+                         and (not a.picked or self._near(a, a.task.pickup, PICKUP_CLEAR_M))}
         for robot, stops in sorted(schedule.stops.items()):
             agent = by_name.get(robot)
             if agent is not None and self._start_first(agent, stops, taken, now_s):
@@ -436,6 +441,20 @@ class MissionServer:
             agent.start(Task("job", job.id, self.place(job.pickup),
                              self.place(job.delivery)), now_s)
         return True
+
+    def _near(self, agent: Any, place: Place | None, distance_m: float) -> bool:
+        """``agent`` is within ``distance_m`` of ``place`` by its own pose estimate (what a
+        fleet server hears from a robot; an agent without one: its simulated pose)."""
+        if place is None or not self.building.has_corridor(place.corridor):
+            return False
+        state = getattr(agent.context, "state", None)
+        pose = state.pose if state is not None else agent.robot.pose
+        floor = state.floor if state is not None else agent.robot.pose.floor
+        corridor = self.building.corridor(place.corridor)
+        if pose is None or floor != self.building.level_of(corridor):
+            return False
+        x, y = corridor.to_global(place.along_m, 0.0)
+        return math.hypot(pose.x_m - x, pose.y_m - y) < distance_m
 
     def _may_take(self, job_id: str, robot: str) -> bool:
         """Whether ``robot`` may take ``job_id``: not after failing it while another robot

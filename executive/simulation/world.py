@@ -47,6 +47,8 @@ DOOR_HOLD_M = 4.0
 #: The robot's body (m): what may not overlap a wall (see :func:`footprint_depth`).
 BODY_LENGTH_M = 0.8
 BODY_WIDTH_M = 0.6
+#: Robots closer than this (centre to centre, per axis) are checked for body contact (m).
+BODY_CONTACT_M = 1.5
 
 
 def component_rng(seed: int, name: str) -> np.random.Generator:
@@ -386,6 +388,14 @@ class World:
         touching a wall may move so that it reaches no deeper in (back out, slide along)."""
         pose = robot.drive.pose
         walls = self._walls[pose.floor]
+        # the other robots' bodies are walls too: robots do not drive through each other
+        others = [body_segments(other.drive.pose) for other in self.robots.values()
+                  if other is not robot and other.alive and other.riding is None
+                  and other.drive.pose.floor == pose.floor
+                  and abs(other.drive.pose.x_m - pose.x_m) < BODY_CONTACT_M
+                  and abs(other.drive.pose.y_m - pose.y_m) < BODY_CONTACT_M]
+        if others:
+            walls = np.vstack([walls, *others])
         depth = footprint_depth(walls, pose)
         if depth <= 0.0:
             robot.in_contact = False
@@ -470,6 +480,16 @@ class World:
     def elevator_rides(self) -> int:
         """Rides between two different stops, over all elevators."""
         return int(sum(car.rides for car in self.elevators.values()))
+
+
+def body_segments(pose: Pose, *, length_m: float = BODY_LENGTH_M,
+                  width_m: float = BODY_WIDTH_M) -> np.ndarray:
+    """The outline of a robot's body at ``pose``: four ``(x0, y0, x1, y1)`` segments."""
+    hl, hw = length_m / 2.0, width_m / 2.0
+    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+    corners = [(pose.x_m + u * c - v * s, pose.y_m + u * s + v * c)
+               for u, v in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))]
+    return np.array([(*corners[i], *corners[(i + 1) % 4]) for i in range(4)])
 
 
 def footprint_depth(walls: np.ndarray, pose: Pose, *, length_m: float = BODY_LENGTH_M,

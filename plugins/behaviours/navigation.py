@@ -34,6 +34,17 @@ RENEW_OPEN_S = 4.0
 WAIT_FOR_PASSAGE_S = 120.0
 #: A door this much further than APPROACH_M away counts as reached for its request.
 DOOR_REACH_M = 0.2
+#: This close to a door the robot claims its passage, and waits here while another robot
+#: holds it (m): far enough back for the other to come through and move over to its lane.
+DOOR_QUEUE_M = 3.5
+#: A door passage ends this far beyond the door line (the robot's centre: its 0.8 m body
+#: is then clear of the leaves and the light barrier) and is driven centred until
+#: DOOR_CLEAR_M beyond it (m).
+PASS_BEYOND_M = 1.5
+DOOR_CLEAR_M = 0.8
+#: ... or, where the leg ends sooner (a door by a junction), at the leg's end, but at
+#: least this far beyond the door line (m).
+MIN_PASS_M = 0.5
 #: A robot waits for a car this far along the hall from its guide line, this far off the
 #: wall (m).
 WAIT_BESIDE_M = 1.2
@@ -143,9 +154,12 @@ class DoorPassage:
                           else "door passage not completed", door=self.number)
             return Status.FAILURE
         if state == "waiting" and door == "open" and self.machine.fire("opened"):
-            centred = (FuzzyStateVariable(Advice.CENTRE, 1.0, corridor=self.corridor),)
-            self.ctx.drive_to(self.corridor, self.centre_m + self.direction * self.pass_m,
-                              centred)
+            # centred through the doorway; beyond it the robot keeps right again
+            end_m = self.centre_m + self.direction * self.pass_m
+            centred = (FuzzyStateVariable(
+                Advice.CENTRE, 1.0, at_m=self.centre_m - self.direction * (APPROACH_M + 1.0),
+                corridor=self.corridor, until_m=self.centre_m + self.direction * DOOR_CLEAR_M),)
+            self.ctx.drive_to(self.corridor, end_m, centred)
             self._deadline_s = now + self.timeout_s  # the passage has its own time
             self._renew_s = now + RENEW_OPEN_S
         elif state == "passing" and now >= self._renew_s:
@@ -291,6 +305,7 @@ class _LegRun:
     leg: RouteLeg
     doors: list[Any] = field(default_factory=list)
     process: DoorPassage | ElevatorRide | None = None
+    queued_since_s: float | None = None  # waiting for another robot to clear the next door
 
 
 class RouteFollower:
@@ -355,22 +370,64 @@ class RouteFollower:
         self.ctx.drive_to(leg.corridor, target, self._advice(leg.corridor),
                           tolerance_m=self.tolerance_m, lateral_m=lateral)
 
+    def release(self) -> None:
+        """Give free the doorway this follower claimed (interrupted: a task given up or
+        handed over), so it does not block the door for other robots."""
+        run = self.run
+        if run is None:
+            return
+        if isinstance(run.process, DoorPassage):
+            run.process.release()
+        release = getattr(self.ctx.devices, "release_door", None)
+        number = _door_number(run.doors[0]) if run.doors else None
+        if release is not None and number is not None:
+            release(number)
+
+    def _door_distance(self, run: _LegRun) -> float:
+        """How far the robot is from the next door of the leg (``inf``: none, another
+        floor, or no building)."""
+        if not run.doors or self.ctx.building is None:
+            return math.inf
+        number = _door_number(run.doors[0])
+        found = find_door(self.ctx, number) if number is not None else None
+        if found is None:
+            return math.inf
+        corridor, centre_m, _ = found
+        c = self.ctx.building.corridor(corridor)
+        if self.ctx.state.floor != self.ctx.building.level_of(c):
+            return math.inf
+        x, y = c.to_global(centre_m, 0.0)
+        pose = self.ctx.state.pose
+        return math.hypot(pose.x_m - x, pose.y_m - y)
+
     def _at_door(self, run: _LegRun) -> bool:
         """The next door of the leg is within :data:`APPROACH_M` (and a little) of the robot,
         wherever its approach point is: a door close to a junction is requested from the
         junction (the closed leaf would stop the robot before it reaches the point)."""
-        if not run.doors or self.ctx.building is None:
-            return False
+        return self._door_distance(run) <= APPROACH_M + DOOR_REACH_M
+
+    def _queue_for_door(self, run: _LegRun) -> Status | None:
+        """Within :data:`DOOR_QUEUE_M` of the next door, claim its passage (a bus with
+        traffic control: ``reserve_door``); while another robot holds it, wait here — far
+        enough back, in the lane, for that robot to come through and move over — up to
+        :data:`WAIT_FOR_PASSAGE_S`. ``None``: drive on; RUNNING: waiting; FAILURE: gave up."""
+        reserve = getattr(self.ctx.devices, "reserve_door", None)
+        if reserve is None or self._door_distance(run) > DOOR_QUEUE_M:
+            return None
         number = _door_number(run.doors[0])
-        found = find_door(self.ctx, number) if number is not None else None
-        if found is None:
-            return False
-        corridor, centre_m, _ = found
-        x, y = self.ctx.building.corridor(corridor).to_global(centre_m, 0.0)
-        pose = self.ctx.state.pose
-        return (self.ctx.state.floor == self.ctx.building.level_of(
-                    self.ctx.building.corridor(corridor))
-                and math.hypot(pose.x_m - x, pose.y_m - y) <= APPROACH_M + DOOR_REACH_M)
+        if number is None or reserve(number):
+            if run.queued_since_s is not None:
+                run.queued_since_s = None
+                self._drive(run)  # the doorway is free: on to it
+            return None
+        now = self.ctx.now_s()
+        if run.queued_since_s is None:
+            run.queued_since_s = now
+            self.ctx.hold()
+        elif now - run.queued_since_s >= WAIT_FOR_PASSAGE_S:
+            self.ctx.emit("incident", "door passage kept busy", door=number)
+            return Status.FAILURE
+        return Status.RUNNING
 
     def step(self) -> Status:
         """Advance; SUCCESS at the goal, FAILURE if a door or elevator fails."""
@@ -388,6 +445,8 @@ class RouteFollower:
                     return self._next_leg()
                 self._drive(run)
             return Status.RUNNING
+        if run.doors and (queued := self._queue_for_door(run)) is not None:
+            return queued
         if not (self.ctx.target.reached(self.ctx.state) or self._at_door(run)):
             return Status.RUNNING
         if run.doors:
@@ -396,9 +455,14 @@ class RouteFollower:
             assert number is not None
             leg = run.leg
             sign = 1.0 if leg.to_m >= leg.from_m else -1.0
+            # the action stands where the door is asked open, ahead of it; the passage
+            # runs through the door itself
+            centre_m = float(action.params.get("centre_m", action.at_m))
+            # beyond the door, but not off the end of the leg (a door by a junction)
+            pass_m = max(min(PASS_BEYOND_M, sign * (leg.to_m - centre_m)), MIN_PASS_M)
             run.process = DoorPassage(self.ctx, number=number, corridor=leg.corridor,
-                                      centre_m=action.at_m, code=action.code, direction=sign,
-                                      pass_m=APPROACH_M + 1.0)
+                                      centre_m=centre_m, code=action.code, direction=sign,
+                                      pass_m=pass_m)
             run.process.start()
             return Status.RUNNING
         return self._next_leg()
@@ -473,7 +537,10 @@ class GoToBehaviour(ContextBehaviour):
         return status
 
     def terminate(self, new_status: Status) -> None:
-        """Stop at once when interrupted."""
+        """Stop at once when interrupted; give free a doorway claimed on the way."""
+        follower = getattr(self, "_follower", None)  # None before the first tick
+        if follower is not None:
+            follower.release()
         if new_status == Status.INVALID:
             self.ctx.hold()
 

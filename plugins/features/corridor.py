@@ -174,6 +174,8 @@ def find_obstacles(
                 cls=cls,
                 alternate_orientation_rad=math.atan2(ty, tx),
                 implied_zone=zone,
+                right_gap_m=gap_right,
+                left_gap_m=gap_left,
             )
         )
     return tuple(out)

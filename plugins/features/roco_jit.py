@@ -111,7 +111,7 @@ H_N_LANDMARKS = 10
 H_N_OBSTACLES = 11
 N_HEAD = 12
 LM_COLS = 6
-OB_COLS = 6
+OB_COLS = 8
 
 # Status codes of features_kernel() beyond those of solve().
 S_JUMP = 9
@@ -1378,7 +1378,7 @@ def obstacles(u, w, skip, left_m, right_m, until_u, op):  # noqa: ANN001, ANN201
             pu[m] = u[i]
             pv[m] = w[i]
             m += 1
-    out = np.empty((m // max(min_points, 1) + 1, 7))
+    out = np.empty((m // max(min_points, 1) + 1, 9))
     n_out = 0
     if m < min_points:
         return out[:0]
@@ -1415,6 +1415,8 @@ def obstacles(u, w, skip, left_m, right_m, until_u, op):  # noqa: ANN001, ANN201
                 (left_m + vmax) / 2.0 if gap_left >= gap_right else (right_m + vmin) / 2.0
             )
             out[n_out, 6] = near
+            out[n_out, 7] = gap_right
+            out[n_out, 8] = gap_left
             n_out += 1
         a = j
     return out[:n_out]
@@ -1475,10 +1477,10 @@ def features_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want):  # noqa: ANN00
                 w[i] = v[i] - slope * u[i]
             rows = obstacles(u, w, bump, c_left, c_right, until - 0.15, op)
         else:
-            rows = np.empty((0, 7))
+            rows = np.empty((0, 9))
     else:
         records = np.empty((0, 6))
-        rows = np.empty((0, 7))
+        rows = np.empty((0, 9))
     n_lm = records.shape[0]
     n_ob = rows.shape[0]
     out = np.empty(N_HEAD + LM_COLS * n_lm + OB_COLS * n_ob)
@@ -1526,6 +1528,8 @@ def features_kernel(x_m, y_m, theta0, seeded, prm, lp, op, want):  # noqa: ANN00
         out[j + 3] = rows[r, 3]
         out[j + 4] = math.atan2(tu * s + tv * c, tu * c - tv * s)
         out[j + 5] = 2.0 if near <= op[6] else (1.0 if near <= op[7] else 0.0)
+        out[j + 6] = rows[r, 7]
+        out[j + 7] = rows[r, 8]
         j += OB_COLS
     return out
 

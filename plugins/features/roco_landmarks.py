@@ -109,10 +109,12 @@ def landmarks_from(vals: list[float], start: int, count: int) -> tuple[Landmark,
 
 
 def obstacles_from(vals: list[float], start: int, count: int) -> tuple[Obstacle, ...]:
-    """``count`` obstacles from the rows ``(x, y, extent, class, alternate, zone)``."""
+    """``count`` obstacles from the rows ``(x, y, extent, class, alternate, zone, right gap,
+    left gap)``."""
     return tuple([
         _obstacle({"x_m": vals[j], "y_m": vals[j + 1], "extent_m": vals[j + 2],
                    "cls": _CLASSES[int(vals[j + 3])], "alternate_orientation_rad": vals[j + 4],
-                   "implied_zone": _ZONES[int(vals[j + 5])]})
+                   "implied_zone": _ZONES[int(vals[j + 5])],
+                   "right_gap_m": vals[j + 6], "left_gap_m": vals[j + 7]})
         for j in range(start, start + OB_COLS * count, OB_COLS)
     ])

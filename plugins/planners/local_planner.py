@@ -7,7 +7,8 @@ corridor start, the corridor's own frame):
 - drive segments: ``drive_keep_right`` (autonomous fuzzy navigation), ``drive_centred``
   (through passage and fire doors, ``CENTRED_M`` either side), ``follow_line``
   (line-tracking: the last/first ``LINE_M`` at an elevator entry, the approach to a dock);
-- ``open_door`` N before an automatic door (13, 15), carrying door N's code;
+- ``open_door`` N before an automatic door (13, 15), carrying door N's code (and, in its
+  parameters, where along the corridor the door itself is: ``centre_m``);
 - ``call_elevator`` (with the call code of the stop) in front of the elevator door and
   ``select_floor`` (with the floor code) in the car;
 - ``stop_at_door`` at the goal's office door, located by its door sign;
@@ -131,11 +132,13 @@ class CorridorLocalPlanner(LocalPlanner):
                 events.append((at, Action(
                     c.number, at, ActionKind.OPEN_DOOR, target=f"door {number}",
                     code=c.code("door", number) if number is not None else None,
-                    params=MappingProxyType({"door": number, "side": side}))))
+                    params=MappingProxyType({"door": number, "side": side,
+                                             "centre_m": centre}))))
             else:
                 events.append((at, Action(
                     c.number, at, ActionKind.OPEN_DOOR, target="manual door",
-                    params=MappingProxyType({"door": number, "side": side, "manual": True}))))
+                    params=MappingProxyType({"door": number, "side": side, "manual": True,
+                                             "centre_m": centre}))))
             hints.append(FuzzyStateVariable(Advice.SLOW, 0.6, at_m=_clip(
                 centre - sign * SLOW_AHEAD_M, lo, hi), corridor=c.number, until_m=centre))
         if nxt is not None and nxt.to_floor is not None:

@@ -205,6 +205,11 @@ def test_obstacles_get_a_class_and_an_alternate_orientation(obj, cls):
     assert ob.x_m == pytest.approx(obj.x_m, abs=0.45)
     # The wider gap is on the other side of the obstacle's offset.
     assert np.sign(ob.alternate_orientation_rad) == -np.sign(obj.y_m)
+    # the free widths beside it, to the walls at y = -1.25 and +1.25 (its points' extent
+    # across the corridor: what a robot needs to pass it)
+    half = obj.radius_m if isinstance(obj, Circle) else obj.width_m / 2.0
+    assert ob.right_gap_m == pytest.approx(obj.y_m - half + 1.25, abs=0.06)
+    assert ob.left_gap_m == pytest.approx(1.25 - obj.y_m - half, abs=0.06)
 
 
 def test_previous_orientation_seeds_the_frame():

@@ -85,3 +85,20 @@ def test_the_base_stalls_at_the_wall_and_the_encoders_stop(building, sim_catalog
     robot.drive.send(MotionCommand(-0.2, 0.0))  # backing out is allowed
     run(world, clock, 1.0)
     assert robot.drive.distance_m > distance and not robot.in_contact
+
+
+def test_a_robot_does_not_drive_through_another(building, sim_catalog) -> None:  # type: ignore[no-untyped-def]  # noqa: F811
+    """Robots' bodies are walls to each other: a robot driving into a standing one stalls
+    at the contact, its bumper pressed, and the contact is counted."""
+    from executive.simulation.world import World, body_segments
+
+    robots = {"r1": (Pose(-0.0, -14.0, -math.pi / 2.0, 0), 1.0),
+              "r2": (Pose(0.0, -15.5, math.pi / 2.0, 0), 1.0)}  # facing, 1.5 m apart
+    world = World(building=building, robots=robots, seed=1, catalog=sim_catalog,
+                  people_per_floor=0)
+    world.robots["r1"].drive.send(MotionCommand(0.3, 0.0))  # straight at r2
+    run(world, SimClock(), 6.0)
+    r1, r2 = world.robots["r1"], world.robots["r2"]
+    assert r1.collisions == 1 and r1.in_contact
+    assert footprint_depth(body_segments(r2.drive.pose), r1.drive.pose) < 0.05
+    assert abs(r1.drive.pose.y_m - r2.drive.pose.y_m) > 0.75  # 0.8 m bodies, end to end

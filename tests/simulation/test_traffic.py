@@ -84,3 +84,83 @@ def test_one_robot_at_a_time_goes_to_a_pickup_place(scenario_text, sim_catalog) 
     assert assigned[second] >= picked[first]  # the second robot set off once the first had it
     assert math.isclose(assigned["P3"], min(assigned.values()))  # another place: at once
     assert report["jobs"]["delivered"] == 3
+
+
+def _two_robots(building, catalog, starts, goals, *, on_step, seconds=150.0,  # type: ignore[no-untyped-def]  # noqa: ANN001, F811
+                centred=False):
+    """r1 and r2 set off from ``starts`` (offices in corridor 0, facing each other: r1
+    down the corridor, r2 up) to ``goals`` with their own executives; ``on_step(agents)``
+    after every cycle; returns ``{robot: last event kind}``."""
+    from executive.simulation.agents import ExecutiveAgent, Task
+    from executive.simulation.world import World, robot_poses
+
+    poses = robot_poses(building, ["r1", "r2"], list(starts))
+    robots = {name: (Pose(0.0 if centred else poses[name].x_m, poses[name].y_m, yaw, 0), 1.0)
+              for name, yaw in (("r1", -math.pi / 2.0), ("r2", math.pi / 2.0))}
+    world = World(building=building, robots=robots, seed=1, catalog=catalog,
+                  people_per_floor=0)
+    clock = SimClock(start_s=9 * 3600.0)
+    agents = [ExecutiveAgent(name=n, world=world, clock=clock, catalog=catalog)
+              for n in ("r1", "r2")]
+    for agent, goal in zip(agents, goals, strict=True):
+        agent.start(Task("deliver", f"j-{agent.name}", None, building.find_place(goal)),
+                    clock.now_s())
+    outcomes: dict[str, str] = {}
+    dt = 1.0 / 16.0
+    for _ in range(int(seconds / dt)):
+        now = clock.now_s()
+        for agent in agents:
+            if agent.busy:
+                for event in agent.step(now, dt):
+                    outcomes[agent.name] = event.kind
+        on_step(agents)
+        world.step(now + dt, dt)
+        clock.advance(dt)
+        if not any(agent.busy for agent in agents):
+            break
+    assert all(agent.robot.collisions == 0 for agent in agents)
+    return outcomes
+
+
+def test_two_robots_meeting_in_a_corridor_pass_each_other(building, executive_catalog) -> None:  # type: ignore[no-untyped-def]  # noqa: F811
+    """Head-on on the centre line of corridor 0 (2.06 m), r2 on its way to door 1 (it
+    drives centred only near the door): both move over to the right and pass, with no
+    waiting, stopping or backing off near each other."""
+    closest: list[float] = [math.inf]
+    near_modes: set[str] = set()
+
+    def watch(agents):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
+        a, b = (agent.robot.pose for agent in agents)
+        apart_m = math.hypot(a.x_m - b.x_m, a.y_m - b.y_m)
+        closest[0] = min(closest[0], apart_m)
+        if apart_m < 3.0:
+            near_modes.update(agent.executive.command.mode for agent in agents)
+
+    outcomes = _two_robots(building, executive_catalog, ("C2-T13", "C2-T111"),
+                           ("C2-T15", "C2-T17"), on_step=watch, centred=True)
+    assert outcomes == {"r1": "delivered", "r2": "delivered"}, outcomes
+    assert closest[0] < 1.5  # they did meet
+    assert near_modes <= {"autonomous"}, near_modes  # no waiting, stopping or backing off
+
+
+def test_two_robots_at_a_door_take_turns_and_wait_back(building, executive_catalog) -> None:  # type: ignore[no-untyped-def]  # noqa: F811
+    """Fire door 1 (corridor 0, 9.0 m) from both sides at once: one robot at a time in the
+    doorway; the other waits about DOOR_QUEUE_M back; both get through without a bump."""
+    from plugins.behaviours.navigation import DOOR_QUEUE_M
+
+    door_y = -9.0  # corridor 0 runs down from y = 0 at x = 0
+    waited_at: list[float] = []
+
+    def watch(agents):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
+        in_doorway = [a for a in agents if abs(a.robot.pose.y_m - door_y) < 0.5]
+        assert len(in_doorway) <= 1, "two robots in the doorway"
+        for agent in agents:
+            if agent.busy and agent.context.machines.door.state == "idle" and (
+                    agent.executive.command.v_mps == 0.0):
+                waited_at.append(abs(agent.robot.pose.y_m - door_y))
+
+    outcomes = _two_robots(building, executive_catalog, ("C2-T17", "C2-T13"),
+                           ("C2-T110", "C2-T16"), on_step=watch, seconds=180.0)
+    assert outcomes == {"r1": "delivered", "r2": "delivered"}, outcomes
+    near = [d for d in waited_at if d < DOOR_QUEUE_M + 0.5]
+    assert near and min(near) > DOOR_QUEUE_M - 1.0  # the one kept waiting stood back
