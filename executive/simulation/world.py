@@ -389,13 +389,13 @@ class World:
         pose = robot.drive.pose
         walls = self._walls[pose.floor]
         # the other robots' bodies are walls too: robots do not drive through each other
-        others = [body_segments(other.drive.pose) for other in self.robots.values()
+        others = {other.name: body_segments(other.drive.pose) for other in self.robots.values()
                   if other is not robot and other.alive and other.riding is None
                   and other.drive.pose.floor == pose.floor
                   and abs(other.drive.pose.x_m - pose.x_m) < BODY_CONTACT_M
-                  and abs(other.drive.pose.y_m - pose.y_m) < BODY_CONTACT_M]
+                  and abs(other.drive.pose.y_m - pose.y_m) < BODY_CONTACT_M}
         if others:
-            walls = np.vstack([walls, *others])
+            walls = np.vstack([walls, *others.values()])
         depth = footprint_depth(walls, pose)
         if depth <= 0.0:
             robot.in_contact = False
@@ -408,7 +408,9 @@ class World:
             robot.collisions += 1
             self.collision_log.append((now_s, robot.name, before.floor, before.x_m,
                                        before.y_m, robot.place))
-            log.warning("robot_collided", layer="simulation", robot=robot.name,
+            hit = next((name for name, body in others.items()
+                        if footprint_depth(body, pose) > 0.0), "wall")
+            log.warning("robot_collided", layer="simulation", robot=robot.name, hit=hit,
                         x_m=round(before.x_m, 2), y_m=round(before.y_m, 2), floor=before.floor)
         robot.in_contact = True
 
