@@ -22,22 +22,17 @@ the driver (``port=``) and runs until interrupted.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import fcntl
 import math
-import os
-import select
 import threading
 import time
-import tty
 from collections import deque
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 import structlog
 
 from executive.datatypes import Pose
+from executive.emulator_line import EmulatorLine
 from executive.logs import configure_logging
 from plugins.drives.roboteq import CR, arc_delta
 
@@ -102,20 +97,8 @@ class RoboteqEmulator:
         self._last_tick = time.monotonic()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._serial: Any = None
-        self._master: int | None = None
-        self._slave: int | None = None
-        if port is None:
-            self._master, self._slave = os.openpty()
-            tty.setraw(self._slave)
-            flags = fcntl.fcntl(self._master, fcntl.F_GETFL)
-            fcntl.fcntl(self._master, fcntl.F_SETFL, flags | os.O_NONBLOCK)
-            self.device = os.ttyname(self._slave)
-        else:
-            import serial
-
-            self._serial = serial.serial_for_url(port, baudrate=115200, timeout=0)
-            self.device = port
+        self._line = EmulatorLine(port, baud=115200)
+        self.device = self._line.device
 
     # ----------------------------------------------------------------- observation
 
@@ -170,14 +153,7 @@ class RoboteqEmulator:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
-        for fd in (self._master, self._slave):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-        self._master = self._slave = None
-        if self._serial is not None:
-            self._serial.close()
-            self._serial = None
+        self._line.close()
 
     def __enter__(self) -> RoboteqEmulator:
         return self.start()
@@ -188,25 +164,10 @@ class RoboteqEmulator:
     # ----------------------------------------------------------------- the line
 
     def _read(self, timeout_s: float) -> bytes:
-        if self._serial is not None:
-            self._serial.timeout = timeout_s
-            return bytes(self._serial.read(max(1, self._serial.in_waiting)))
-        assert self._master is not None
-        ready, _, _ = select.select([self._master], [], [], timeout_s)
-        if not ready:
-            return b""
-        try:
-            return os.read(self._master, 4096)
-        except (BlockingIOError, InterruptedError):
-            return b""
+        return self._line.read(timeout_s)
 
     def _write(self, data: bytes) -> None:
-        if self._serial is not None:
-            self._serial.write(data)
-            return
-        assert self._master is not None
-        with contextlib.suppress(BlockingIOError):
-            os.write(self._master, data)
+        self._line.write(data)
 
     # ----------------------------------------------------------------- the loop
 

@@ -25,21 +25,16 @@ the driver (``port=``) and runs until interrupted.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import fcntl
 import math
-import os
-import select
 import termios
 import threading
 import time
-import tty
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 import structlog
 
+from executive.emulator_line import EmulatorLine
 from executive.logs import configure_logging
 from plugins.sensors.sick_lms import (
     ACK,
@@ -172,23 +167,8 @@ class LmsEmulator:
         self._thread: threading.Thread | None = None
         self._t0 = time.monotonic()
         self._next_scan = 0.0
-        self._serial: Any = None
-        self._master: int | None = None
-        self._slave: int | None = None
-        if port is None:
-            self._master, self._slave = os.openpty()
-            tty.setraw(self._slave)
-            attrs = termios.tcgetattr(self._slave)
-            attrs[4] = attrs[5] = termios.B9600
-            termios.tcsetattr(self._slave, termios.TCSANOW, attrs)
-            flags = fcntl.fcntl(self._master, fcntl.F_GETFL)
-            fcntl.fcntl(self._master, fcntl.F_SETFL, flags | os.O_NONBLOCK)
-            self.device = os.ttyname(self._slave)
-        else:
-            import serial
-
-            self._serial = serial.serial_for_url(port, baudrate=baud, timeout=0)
-            self.device = port
+        self._line = EmulatorLine(port, baud=baud, pty_speed=termios.B9600)
+        self.device = self._line.device
 
     # ----------------------------------------------------------------- control
 
@@ -246,14 +226,7 @@ class LmsEmulator:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
-        for fd in (self._master, self._slave):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-        self._master = self._slave = None
-        if self._serial is not None:
-            self._serial.close()
-            self._serial = None
+        self._line.close()
 
     def __enter__(self) -> LmsEmulator:
         return self.start()
@@ -264,35 +237,18 @@ class LmsEmulator:
     # ----------------------------------------------------------------- the line
 
     def _read(self, timeout_s: float) -> bytes:
-        if self._serial is not None:
-            self._serial.timeout = timeout_s
-            return bytes(self._serial.read(max(1, self._serial.in_waiting)))
-        assert self._master is not None
-        ready, _, _ = select.select([self._master], [], [], timeout_s)
-        if not ready:
-            return b""
-        try:
-            return os.read(self._master, 4096)
-        except (BlockingIOError, InterruptedError):
-            return b""
+        return self._line.read(timeout_s)
 
     def _peer_baud(self) -> int | None:
-        if self._serial is not None:
+        if not self._line.is_pty:
             return self.baud  # a real line enforces the rate itself
-        assert self._slave is not None
-        return _TERMIOS_BAUD.get(termios.tcgetattr(self._slave)[5])
+        speed = self._line.peer_speed()
+        return None if speed is None else _TERMIOS_BAUD.get(speed)
 
     def _write(self, data: bytes) -> None:
         if self._peer_baud() != self.baud:
             data = self._rng.integers(0, 256, len(data), dtype=np.uint8).tobytes()
-        if self._serial is not None:
-            self._serial.write(data)
-            return
-        assert self._master is not None
-        try:
-            written = os.write(self._master, data)
-        except BlockingIOError:
-            written = 0
+        written = self._line.write(data)
         self.dropped_bytes += len(data) - written  # nobody reading: the bytes are lost
 
     # ----------------------------------------------------------------- the loop
@@ -403,8 +359,7 @@ class LmsEmulator:
 
     def _set_baud(self, baud: int) -> None:
         self.baud = baud
-        if self._serial is not None:
-            self._serial.baudrate = baud
+        self._line.set_baud(baud)
 
     # ----------------------------------------------------------------- the stream
 
