@@ -17,22 +17,20 @@ import pytest
 
 from executive.datatypes import JobState, Pose
 from executive.errors import ConfigError, NotBuiltError, SensorError, UserError
-from executive.fleet import vda5050
 from executive.fleet.bus import InProcessBus
-from executive.fleet.dispatch import FleetDispatcher
 from executive.fleet.hardware import (
     FRONT_MOUNT,
     REAR_MOUNT,
     HardwareConfig,
     load_hardware_config,
 )
-from executive.fleet.jobstore import JobStore
 from executive.fleet.robot import RobotProcess
 from executive.pluginmanager import load_catalog, make_catalog
 from executive.simulation.world import robot_poses
 from plugins.drives.roboteq_emulator import RoboteqEmulator
 from plugins.sensors.sick_lms_emulator import LmsEmulator
 from plugins.sensors.simulated_laser import SimulatedLaserSensor
+from tests.fleet.hub import FleetHub, validate_all
 
 START = "C2-T16"  # near end of corridor 0 (21.9 m), level 0; the jobs lie ahead
 GEOMETRY = {"wheel_base_m": 0.5, "wheel_radius_m": 0.1, "counts_per_rev": 4096,
@@ -41,7 +39,7 @@ PAYLOAD_INPUT = 3
 SCAN_HZ = 16.0
 
 
-class HardwareRig:
+class HardwareRig(FleetHub):
     """Emulated base and scanners, network door/elevator controllers, a dispatcher and the
     robot process on the real-hardware path."""
 
@@ -56,22 +54,7 @@ class HardwareRig:
         self.front = LmsEmulator(scan_rate_hz=SCAN_HZ, ranges_fn=self._scene(FRONT_MOUNT)).start()
         self.rear = (LmsEmulator(scan_rate_hz=SCAN_HZ, ranges_fn=self._scene(REAR_MOUNT)).start()
                      if rear else None)
-        self.hub = InProcessBus()
-        self.messages: list[tuple[str, dict[str, Any]]] = []
-        self.hub.subscribe("uagv/#", lambda t, p: self.messages.append((t, p)))
-        catalog = load_catalog()
-        self.devices = []
-        for name in ("mqtt_door", "mqtt_elevator"):
-            for device in catalog.get("device", name).for_building(building, self.hub.client()):
-                device.start()
-                self.devices.append(device)
-        self.store = JobStore(tmp_path / "jobs.db")
-        self.dispatcher = FleetDispatcher(store=self.store, bus=self.hub.client(),
-                                          building=building, catalog=catalog)
-        self.dispatcher.bus.connect()
-        self.dispatcher.bus.subscribe(vda5050.topic_pattern("state"), self.dispatcher._on_state)
-        self.dispatcher.bus.subscribe(vda5050.topic_pattern("connection"),
-                                      self.dispatcher._on_connection)
+        super().__init__(building, tmp_path)
         config = HardwareConfig(drive={"port": self.base.device, "timeout_s": 0.3,
                                        "payload_input": PAYLOAD_INPUT, **GEOMETRY},
                                 scanner={"baud": 500000, "unit": "cm", "timeout_s": 3.0})
@@ -79,7 +62,7 @@ class HardwareRig:
                                   sim=False, scanner=self.front.device,
                                   rear_scanner=self.rear.device if self.rear else None,
                                   drive="roboteq", hardware=config, start=START,
-                                  catalog=catalog)
+                                  catalog=self.catalog)
         self.robot.connect()
         self.robot.publish_state()
 
@@ -108,10 +91,7 @@ class HardwareRig:
         for emulator in (self.base, self.front, self.rear):
             if emulator is not None:
                 emulator.stop()
-        for device in self.devices:
-            if device.kind == "door":
-                device.stop()
-        self.store.close()
+        super().close()
 
 
 @pytest.fixture
@@ -119,15 +99,6 @@ def rig(building, tmp_path):  # type: ignore[no-untyped-def]
     r = HardwareRig(building, tmp_path)
     yield r
     r.close()
-
-
-def _validate_all(messages: list[tuple[str, dict[str, Any]]], vda_schema: Any) -> set[str]:
-    kinds = set()
-    for topic, payload in messages:
-        kind = topic.rsplit("/", 1)[1]
-        vda_schema(kind, payload)
-        kinds.add(kind)
-    return kinds
 
 
 def _moved_m(state: dict[str, Any], pose: Pose) -> float:
@@ -154,7 +125,7 @@ def test_it_connects_reports_its_position_accepts_an_order_and_drives(rig, vda_s
     assert _moved_m(state, truth) < 0.3
     assert rig.robot.agent.context.state.corridor == 0
     assert rig.store.get(job.id).state is JobState.ASSIGNED
-    kinds = _validate_all(rig.messages, vda_schema)
+    kinds = validate_all(rig.messages, vda_schema)
     assert {"connection", "state", "visualization", "order"} <= kinds
 
 
@@ -174,7 +145,7 @@ def test_a_silent_controller_fails_the_order_reports_fatal_and_stops(rig, vda_sc
     while rig.base.rpm != (0.0, 0.0):  # the controller's watchdog
         assert time.monotonic() < deadline, "the motors kept running"
         time.sleep(0.02)
-    _validate_all(rig.messages, vda_schema)
+    validate_all(rig.messages, vda_schema)
 
 
 def test_a_silent_scanner_emergency_stops_the_drive(rig):  # type: ignore[no-untyped-def]
@@ -203,7 +174,7 @@ def test_a_job_is_delivered_with_the_payload_switch(rig, vda_schema):  # type: i
     place = rig.building.find_place("C2-T18")
     along = rig.robot.agent.context.state.along_m
     assert abs(along - place.along_m) < 0.5
-    _validate_all(rig.messages, vda_schema)
+    validate_all(rig.messages, vda_schema)
 
 
 # --------------------------------------------------------------------------- set-up errors

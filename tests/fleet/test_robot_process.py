@@ -16,37 +16,21 @@ from structlog.testing import capture_logs
 from executive.datatypes import JobState
 from executive.fleet import vda5050
 from executive.fleet.bus import InProcessBus
-from executive.fleet.dispatch import FleetDispatcher
-from executive.fleet.jobstore import JobStore
 from executive.fleet.robot import NetworkDeviceBus, OrderCodes, RobotProcess
 from executive.pluginmanager import load_catalog
 from executive.simclock import SimClock
+from tests.fleet.hub import FleetHub, validate_all
 
 START_S = 8 * 3600.0
 
 
-class Rig:
+class Rig(FleetHub):
     """Hub bus, network door/elevator controllers, a dispatcher and one robot process."""
 
     def __init__(self, building: Any, tmp_path: Any, *, start: str = "post") -> None:
-        self.hub = InProcessBus()
-        self.messages: list[tuple[str, dict[str, Any]]] = []
-        self.hub.subscribe("uagv/#", lambda t, p: self.messages.append((t, p)))
-        catalog = load_catalog()
-        self.devices = []
-        for name in ("mqtt_door", "mqtt_elevator"):
-            for device in catalog.get("device", name).for_building(building, self.hub.client()):
-                device.start()
-                self.devices.append(device)
-        self.store = JobStore(tmp_path / "jobs.db")
-        self.dispatcher = FleetDispatcher(store=self.store, bus=self.hub.client(),
-                                          building=building, catalog=catalog)
-        self.dispatcher.bus.connect()
-        self.dispatcher.bus.subscribe(vda5050.topic_pattern("state"), self.dispatcher._on_state)
-        self.dispatcher.bus.subscribe(vda5050.topic_pattern("connection"),
-                                      self.dispatcher._on_connection)
+        super().__init__(building, tmp_path)
         self.robot = RobotProcess(serial="r1", bus=self.hub.client(), building=building,
-                                  sim=True, start=start, catalog=catalog,
+                                  sim=True, start=start, catalog=self.catalog,
                                   clock=SimClock(start_s=START_S))
         self.robot.connect()
         self.robot.publish_state()
@@ -67,27 +51,12 @@ class Rig:
                     return True
         return bool(until())
 
-    def close(self) -> None:
-        for device in self.devices:
-            if device.kind == "door":
-                device.stop()
-        self.store.close()
-
 
 @pytest.fixture
 def rig(building, tmp_path):  # type: ignore[no-untyped-def]
     r = Rig(building, tmp_path)
     yield r
     r.close()
-
-
-def _validate_all(messages: list[tuple[str, dict[str, Any]]], vda_schema: Any) -> set[str]:
-    kinds = set()
-    for topic, payload in messages:
-        kind = topic.rsplit("/", 1)[1]
-        vda_schema(kind, payload)
-        kinds.add(kind)
-    return kinds
 
 
 def test_a_job_is_delivered_by_the_executive_with_the_orders_door_code(rig, vda_schema):  # type: ignore[no-untyped-def]
@@ -124,7 +93,7 @@ def test_a_job_is_delivered_by_the_executive_with_the_orders_door_code(rig, vda_
     ahead = [len(p["nodeStates"]) for p in states]
     assert ahead == sorted(ahead, reverse=True) and 0 < ahead[0] < len(order["nodes"])
     assert any(p["driving"] for p in states)
-    kinds = _validate_all(rig.messages, vda_schema)
+    kinds = validate_all(rig.messages, vda_schema)
     assert {"order", "state", "connection", "visualization"} <= kinds
 
 
@@ -163,7 +132,7 @@ def test_without_the_code_in_the_order_the_door_refuses_and_the_order_fails(  # 
     statuses = {a["actionId"]: a["actionStatus"] for a in state["actionStates"]}
     assert statuses["X.1-drop"] == "FAILED"
     assert state["errors"][0]["errorLevel"] == "WARNING"
-    _validate_all(rig.messages, vda_schema)
+    validate_all(rig.messages, vda_schema)
 
 
 def test_malformed_and_schema_invalid_messages_are_logged_and_dropped(rig, vda_schema):  # type: ignore[no-untyped-def]
@@ -224,7 +193,7 @@ def test_pause_resume_and_cancel(rig, vda_schema):  # type: ignore[no-untyped-de
     assert statuses["i1"] == statuses["i2"] == statuses["i3"] == "FINISHED"
     assert state["nodeStates"] == [] and not rig.robot.busy
     assert rig.robot.agent.task is None
-    _validate_all(rig.messages, vda_schema)
+    validate_all(rig.messages, vda_schema)
 
 
 def test_order_codes_are_keyed_by_device_and_never_printed(rig):  # type: ignore[no-untyped-def]

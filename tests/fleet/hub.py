@@ -1,0 +1,52 @@
+"""The fleet side shared by the robot-process test rigs: an in-process hub recording every
+VDA 5050 message, the network door/elevator controllers, a job store and a dispatcher."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from executive.fleet import vda5050
+from executive.fleet.bus import InProcessBus
+from executive.fleet.dispatch import FleetDispatcher
+from executive.fleet.jobstore import JobStore
+from executive.pluginmanager import load_catalog
+
+
+class FleetHub:
+    """Hub bus, door/elevator controllers, a job store and a dispatcher (no robot)."""
+
+    def __init__(self, building: Any, tmp_path: Any) -> None:
+        self.hub = InProcessBus()
+        self.messages: list[tuple[str, dict[str, Any]]] = []
+        self.hub.subscribe("uagv/#", lambda t, p: self.messages.append((t, p)))
+        self.catalog = load_catalog()
+        self.devices = []
+        for name in ("mqtt_door", "mqtt_elevator"):
+            for device in self.catalog.get("device", name).for_building(building,
+                                                                        self.hub.client()):
+                device.start()
+                self.devices.append(device)
+        self.store = JobStore(tmp_path / "jobs.db")
+        self.dispatcher = FleetDispatcher(store=self.store, bus=self.hub.client(),
+                                          building=building, catalog=self.catalog)
+        self.dispatcher.bus.connect()
+        self.dispatcher.bus.subscribe(vda5050.topic_pattern("state"), self.dispatcher._on_state)
+        self.dispatcher.bus.subscribe(vda5050.topic_pattern("connection"),
+                                      self.dispatcher._on_connection)
+
+    def close(self) -> None:
+        """Stop the door controllers and close the job store."""
+        for device in self.devices:
+            if device.kind == "door":
+                device.stop()
+        self.store.close()
+
+
+def validate_all(messages: list[tuple[str, dict[str, Any]]], vda_schema: Any) -> set[str]:
+    """Check every recorded message against the official schema; the kinds seen."""
+    kinds = set()
+    for topic, payload in messages:
+        kind = topic.rsplit("/", 1)[1]
+        vda_schema(kind, payload)
+        kinds.add(kind)
+    return kinds
