@@ -43,7 +43,7 @@ from executive.datatypes import (
     ZoneState,
     wrap_angle,
 )
-from executive.navigator import FEATURE_AGREE_RAD, FuzzyNavigator
+from executive.navigator import FEATURE_AGREE_RAD, HALF_WIDTH_M, FuzzyNavigator
 from executive.pluginmanager import PluginCatalog, load_catalog
 
 log = structlog.get_logger()
@@ -94,7 +94,6 @@ REVERSE_TURN_RADPS = 0.4
 #: A target this far round (rad) may be turned to either way.
 TURN_EITHER_RAD = 2.4
 BODY_HALF_LENGTH_M = 0.4
-BODY_HALF_WIDTH_M = 0.3
 RECOVER_REAR_M = 0.35
 
 
@@ -145,7 +144,7 @@ def _rear_clear(processed: Any) -> bool:
     x, y = processed.x_m, processed.y_m
     with np.errstate(invalid="ignore"):
         behind = ((x <= -BODY_HALF_LENGTH_M + 0.05) & (x >= -BODY_HALF_LENGTH_M - RECOVER_REAR_M)
-                  & (np.abs(y) <= BODY_HALF_WIDTH_M + 0.05))
+                  & (np.abs(y) <= HALF_WIDTH_M + 0.05))
     return not bool(behind.any())
 
 
@@ -178,7 +177,7 @@ def _sweep_clear(processed: Any) -> bool:
     """Nothing in view within the circle the body sweeps turning on the spot (+5 cm)."""
     if processed is None:
         return False
-    reach = math.hypot(BODY_HALF_LENGTH_M, BODY_HALF_WIDTH_M) + 0.05
+    reach = math.hypot(BODY_HALF_LENGTH_M, HALF_WIDTH_M) + 0.05
     with np.errstate(invalid="ignore"):
         return not bool((processed.x_m ** 2 + processed.y_m ** 2 <= reach * reach).any())
 

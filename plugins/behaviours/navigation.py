@@ -320,6 +320,7 @@ class RouteFollower:
         self.legs = list(route.legs)
         self.index = -1
         self.run: _LegRun | None = None
+        self._door_at: dict[int, tuple[int, float, float] | None] = {}
 
     def _advice(self, corridor: int) -> tuple[FuzzyStateVariable, ...]:
         advice = tuple(a for a in self.route.advice if a.corridor in (None, corridor))
@@ -389,16 +390,21 @@ class RouteFollower:
         if not run.doors or self.ctx.building is None:
             return math.inf
         number = _door_number(run.doors[0])
-        found = find_door(self.ctx, number) if number is not None else None
-        if found is None:
+        if number is None:
             return math.inf
-        corridor, centre_m, _ = found
-        c = self.ctx.building.corridor(corridor)
-        if self.ctx.state.floor != self.ctx.building.level_of(c):
+        if number not in self._door_at:  # the door's floor and position, looked up once
+            found = find_door(self.ctx, number)
+            if found is None:
+                self._door_at[number] = None
+            else:
+                c = self.ctx.building.corridor(found[0])
+                self._door_at[number] = (self.ctx.building.level_of(c),
+                                         *c.to_global(found[1], 0.0))
+        at = self._door_at[number]
+        if at is None or self.ctx.state.floor != at[0]:
             return math.inf
-        x, y = c.to_global(centre_m, 0.0)
         pose = self.ctx.state.pose
-        return math.hypot(pose.x_m - x, pose.y_m - y)
+        return math.hypot(pose.x_m - at[1], pose.y_m - at[2])
 
     def _at_door(self, run: _LegRun) -> bool:
         """The next door of the leg is within :data:`APPROACH_M` (and a little) of the robot,
