@@ -263,8 +263,8 @@ class Lane:
     """Where to drive across the corridor, and what is in the way there.
 
     ``lane_m`` is the distance of the robot's centre line from the right wall;
-    ``obstacle_m`` the distance ahead of the nearest obstacle on the lane (``inf``: none),
-    ``side`` which side of the robot it is on (+1 left, -1 right, 0 none); ``sweep_m`` the
+    ``obstacle_m`` the distance ahead of the nearest obstacle on the lane (``inf``: none);
+    ``sweep_m`` the
     nearest obstacle in the band the body crosses on its way to the lane (a robot coming
     head-on while we move over: pass it slowly); ``passing`` whether the lane left the
     keep-right line to pass something; ``blocked`` whether the keep-right line is blocked.
@@ -272,7 +272,6 @@ class Lane:
 
     lane_m: float
     obstacle_m: float = math.inf
-    side: float = 0.0
     sweep_m: float = math.inf
     passing: bool = False
     blocked: bool = False
@@ -306,46 +305,44 @@ def pass_lane(features: Features, keep_m: float, *, may_pass: bool = True,
     low_m, high_m = wall_m, width_m - wall_m
     if low_m > high_m:
         low_m = high_m = width_m / 2.0
-    blocked: list[tuple[float, float, float, float]] = []  # (from, to, ahead, offset)
+    blocked: list[tuple[float, float, float]] = []  # (from, to, ahead)
     for obstacle in features.obstacles:
         ahead = obstacle.x_m * c + obstacle.y_m * s
         if not -half_width_m < ahead < ahead_m:
             continue
-        offset = right_m - obstacle.x_m * s + obstacle.y_m * c  # off the right wall
         if math.isfinite(obstacle.right_gap_m) and math.isfinite(obstacle.left_gap_m):
             # its points' extent across the corridor (the extractor measured the gaps)
             lo = obstacle.right_gap_m - half_width_m - gap_m
             hi = width_m - obstacle.left_gap_m + half_width_m + gap_m
-        else:  # only its size: as wide as it is long
+        else:  # only its size: as wide as it is long, around its centre
+            offset = right_m - obstacle.x_m * s + obstacle.y_m * c  # off the right wall
             reach = obstacle.extent_m / 2.0 + half_width_m + gap_m
             lo, hi = offset - reach, offset + reach
-        blocked.append((lo, hi, ahead, offset))
+        blocked.append((lo, hi, ahead))
 
     def is_free(x: float) -> bool:
-        return not any(lo < x < hi for lo, hi, _, _ in blocked)
+        return not any(lo < x < hi for lo, hi, _ in blocked)
 
     keep = min(max(keep_m, low_m), high_m)
     keep_free = is_free(keep)
     lane_m = keep
     if not keep_free:
-        free = [edge for lo, hi, _, _ in blocked for edge in (lo, hi)
+        free = [edge for lo, hi, _ in blocked for edge in (lo, hi)
                 if low_m <= edge <= high_m and is_free(edge)]
         if free:
             nearest = min(free, key=lambda x: (abs(x - keep), x))
             if may_pass or abs(nearest - keep) <= NUDGE_M:
                 lane_m = nearest  # a nudge past something by the wall needs no wait
     obstacle_m = sweep_m = math.inf
-    side = 0.0
     sweep_lo, sweep_hi = min(right_m, lane_m), max(right_m, lane_m)
-    for lo, hi, ahead, offset in blocked:
+    for lo, hi, ahead in blocked:
         if ahead <= 0.0:
             continue
         if lo < lane_m < hi:
-            if ahead < obstacle_m:
-                obstacle_m, side = ahead, math.copysign(1.0, offset - right_m)
+            obstacle_m = min(obstacle_m, ahead)
         elif lo < sweep_hi and hi > sweep_lo:
             sweep_m = min(sweep_m, ahead)
-    return Lane(lane_m, obstacle_m, side, sweep_m, passing=abs(lane_m - keep) > 1e-9,
+    return Lane(lane_m, obstacle_m, sweep_m, passing=abs(lane_m - keep) > 1e-9,
                 blocked=not keep_free)
 
 
