@@ -3,7 +3,8 @@
 An :class:`EmulatorLine` is either a fresh pseudo-terminal (raw, the master end
 non-blocking; the driver opens :attr:`device`, the slave's path) or a real port through
 pyserial's ``serial_for_url`` (a USB adapter looped to the driver's). It reads and writes
-bytes with a timeout and closes both ends; the emulator's protocol stays in the emulator.
+bytes with a timeout and closes both ends; :class:`LineEmulator` is the thread and the
+start/stop lifecycle around it. The emulator's protocol stays in the emulator.
 """
 
 from __future__ import annotations
@@ -13,8 +14,9 @@ import fcntl
 import os
 import select
 import termios
+import threading
 import tty
-from typing import Any
+from typing import Any, Self
 
 
 class EmulatorLine:
@@ -95,3 +97,51 @@ class EmulatorLine:
         if self._serial is not None:
             self._serial.close()
             self._serial = None
+
+
+class LineEmulator:
+    """The thread and lifecycle of an emulator behind an :class:`EmulatorLine`.
+
+    A subclass sets ``self._line`` and calls :meth:`_init_thread` in its constructor, and
+    implements ``_run`` (its protocol loop, until ``self._stop`` is set); :meth:`_on_start`
+    runs just before the thread starts. Use it as a context manager or start/stop it.
+    """
+
+    thread_name: str = "emulator"
+    _line: EmulatorLine
+
+    def _init_thread(self) -> None:
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def _on_start(self) -> None:
+        """Hook: reset clocks and the like before the thread starts."""
+
+    def _run(self) -> None:
+        raise NotImplementedError
+
+    def start(self) -> Self:
+        """Start the emulator thread; returns self."""
+        if self._thread is None:
+            self._on_start()
+            self._thread = threading.Thread(target=self._run, name=self.thread_name,
+                                            daemon=True)
+            self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop the thread and close the line: the driver's reads then fail."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        self._line.close()
+
+    def __enter__(self) -> Self:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def _read(self, timeout_s: float) -> bytes:
+        return self._line.read(timeout_s)

@@ -32,7 +32,7 @@ import numpy as np
 import structlog
 
 from executive.datatypes import Pose
-from executive.emulator_line import EmulatorLine
+from executive.emulator_line import EmulatorLine, LineEmulator
 from executive.logs import configure_logging
 from plugins.drives.roboteq import CR, arc_delta
 
@@ -48,7 +48,7 @@ def _wrap32(value: float) -> int:
     return (int(round(value)) + (_INT32 >> 1)) % _INT32 - (_INT32 >> 1)
 
 
-class RoboteqEmulator:
+class RoboteqEmulator(LineEmulator):
     """A two-channel RoboteQ controller on a pty (``port=None``) or a pyserial port/URL.
 
     ``counts_per_rev``: encoder counts per motor revolution; ``max_rpm``: the RPM of a
@@ -56,6 +56,8 @@ class RoboteqEmulator:
     line. ``wheel_base_m`` / ``wheel_radius_m`` / ``gear_ratio`` / ``pose``: the base
     whose true pose is integrated (none without them). ``inputs``: digital inputs by number.
     """
+
+    thread_name = "roboteq-emulator"
 
     def __init__(
         self,
@@ -95,8 +97,7 @@ class RoboteqEmulator:
         self._rx = b""
         self._last_command = time.monotonic()
         self._last_tick = time.monotonic()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._init_thread()
         self._line = EmulatorLine(port, baud=115200)
         self.device = self._line.device
 
@@ -138,33 +139,11 @@ class RoboteqEmulator:
         """Set digital input ``number`` (the payload switch, say)."""
         self.inputs[number] = bool(value)
 
-    def start(self) -> RoboteqEmulator:
-        """Start the emulator thread; returns self."""
-        if self._thread is None:
-            self._last_tick = self._last_command = time.monotonic()
-            self._thread = threading.Thread(target=self._run, name="roboteq-emulator",
-                                            daemon=True)
-            self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        """Stop the thread and close the line: the driver's reads then fail."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-        self._line.close()
-
-    def __enter__(self) -> RoboteqEmulator:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
+    def _on_start(self) -> None:
+        """The controller's clocks start with the thread."""
+        self._last_tick = self._last_command = time.monotonic()
 
     # ----------------------------------------------------------------- the line
-
-    def _read(self, timeout_s: float) -> bytes:
-        return self._line.read(timeout_s)
 
     def _write(self, data: bytes) -> None:
         self._line.write(data)

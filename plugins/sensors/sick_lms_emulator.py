@@ -27,14 +27,13 @@ from __future__ import annotations
 import argparse
 import math
 import termios
-import threading
 import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
 import structlog
 
-from executive.emulator_line import EmulatorLine
+from executive.emulator_line import EmulatorLine, LineEmulator
 from executive.logs import configure_logging
 from plugins.sensors.sick_lms import (
     ACK,
@@ -107,7 +106,7 @@ def default_flags(ranges_m: np.ndarray) -> np.ndarray:
     return flags
 
 
-class LmsEmulator:
+class LmsEmulator(LineEmulator):
     """A simulated LMS 2xx on a pty (``port=None``) or on a pyserial port/URL.
 
     ``beams`` picks the power-on angular variant (361: 180 deg at 0.5 deg, ...); 0x3B changes
@@ -117,6 +116,8 @@ class LmsEmulator:
     paces the stream like the scanner (rotation and line limited), a number sets the rate.
     ``unit`` is the power-on measuring unit; ``seed`` makes noise reproducible.
     """
+
+    thread_name = "lms-emulator"
 
     def __init__(
         self,
@@ -163,8 +164,7 @@ class LmsEmulator:
         self._ignore_budget = 0
         self._paused = False
         self._rx = b""
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._init_thread()
         self._t0 = time.monotonic()
         self._next_scan = 0.0
         self._line = EmulatorLine(port, baud=baud, pty_speed=termios.B9600)
@@ -213,31 +213,7 @@ class LmsEmulator:
         """Undo :meth:`pause`."""
         self._paused = False
 
-    def start(self) -> LmsEmulator:
-        """Start the emulator thread; returns self."""
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._run, name="lms-emulator", daemon=True)
-            self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        """Stop the thread and close the line: the driver's reads then fail."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-        self._line.close()
-
-    def __enter__(self) -> LmsEmulator:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
     # ----------------------------------------------------------------- the line
-
-    def _read(self, timeout_s: float) -> bytes:
-        return self._line.read(timeout_s)
 
     def _peer_baud(self) -> int | None:
         if not self._line.is_pty:
