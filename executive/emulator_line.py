@@ -15,6 +15,7 @@ import os
 import select
 import termios
 import threading
+import time
 import tty
 from typing import Any, Self
 
@@ -145,3 +146,12 @@ class LineEmulator:
 
     def _read(self, timeout_s: float) -> bytes:
         return self._line.read(timeout_s)
+
+    def serve(self) -> int:
+        """The command-line run: print the device path a driver opens, emulate until
+        Ctrl-C; exit status 0."""
+        print(self._line.device, flush=True)
+        with self, contextlib.suppress(KeyboardInterrupt):
+            while True:
+                time.sleep(1.0)
+        return 0

@@ -263,15 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--battery-v", type=float, default=25.0)
     args = parser.parse_args(argv)
     configure_logging(level="warning")  # stdout carries only the device name
-    emulator = RoboteqEmulator(counts_per_rev=args.counts_per_rev, battery_v=args.battery_v)
-    print(emulator.device, flush=True)
-    with emulator:
-        try:
-            while True:
-                time.sleep(1.0)
-        except KeyboardInterrupt:
-            pass
-    return 0
+    return RoboteqEmulator(counts_per_rev=args.counts_per_rev, battery_v=args.battery_v).serve()
 
 
 if __name__ == "__main__":

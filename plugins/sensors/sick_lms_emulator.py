@@ -389,15 +389,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rate-hz", type=float, default=None)
     args = parser.parse_args(argv)
     configure_logging(level="warning")  # stdout carries only the device name
-    emulator = LmsEmulator(beams=args.beams, noise=args.noise, scan_rate_hz=args.rate_hz)
-    print(emulator.device, flush=True)
-    with emulator:
-        try:
-            while True:
-                time.sleep(1.0)
-        except KeyboardInterrupt:
-            pass
-    return 0
+    return LmsEmulator(beams=args.beams, noise=args.noise, scan_rate_hz=args.rate_hz).serve()
 
 
 if __name__ == "__main__":
