@@ -76,7 +76,8 @@ class KinematicVdaRobot:
         self._action_states: dict[str, tuple[str, str]] = {}
         self._busy_until_s: float | None = None
         self._waiting: tuple[str, int, str] | None = None  # (kind, number, wanted state)
-        self._device_reply: str | None = None
+        #: The last state each device reported since the robot commanded it, by its topic.
+        self._device_replies: dict[str, str] = {}
         self._ride_left_s = 0.0
         self._last_node = ("", 0)
         self._speed_now = 0.0
@@ -144,7 +145,8 @@ class KinematicVdaRobot:
         state = payload.get("state")
         if isinstance(state, str):
             with self._lock:
-                self._device_reply = state
+                # by topic: a door closing behind the robot must not hide the car's arrival
+                self._device_replies[topic] = state
 
     # ----------------------------------------------------------------- motion
 
@@ -217,9 +219,9 @@ class KinematicVdaRobot:
             if number is None:  # a manual door or an unnumbered device: nothing to command
                 self._busy_until_s = now_s
                 return
-            self._device_reply = None
-            self._waiting = (device, int(number), wanted)
             state_topic = device_topic(device, int(number), "state")
+            self._device_replies.pop(state_topic, None)
+            self._waiting = (device, int(number), wanted)
             if state_topic not in self._device_subs:
                 self._device_subs.add(state_topic)
                 self.bus.subscribe(state_topic, self._on_device)
@@ -239,7 +241,7 @@ class KinematicVdaRobot:
         if status in ("FINISHED", "FAILED"):
             return status == "FINISHED"
         if self._waiting is not None:
-            reply = self._device_reply
+            reply = self._device_replies.get(device_topic(*self._waiting[:2], "state"))
             if reply == self._waiting[2]:
                 self._waiting = None
                 self._set(action, "FINISHED")
