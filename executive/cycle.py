@@ -43,7 +43,12 @@ from executive.datatypes import (
     ZoneState,
     wrap_angle,
 )
-from executive.navigator import FEATURE_AGREE_RAD, HALF_WIDTH_M, FuzzyNavigator
+from executive.navigator import (
+    FEATURE_AGREE_RAD,
+    HALF_WIDTH_M,
+    TURN_OMEGA_RADPS,
+    FuzzyNavigator,
+)
 from executive.pluginmanager import PluginCatalog, load_catalog
 
 log = structlog.get_logger()
@@ -57,6 +62,9 @@ LOOKAHEAD_M = 1.0
 APPROACH_M = 3.0
 #: The robot keeps this far off the wall where a branch opens in it (half its length+).
 BRANCH_CLEARANCE_M = 0.7
+#: Into a corridor that continues this one end-on, the robot's centre keeps this far off
+#: its walls (half the body's width and a margin; the keep-right lane lies inside).
+CONTINUE_CLEARANCE_M = 0.45
 #: Driving along a corridor, the robot's centre stays this far off the side walls (half
 #: its width and a margin): beyond it the guidance steers back in.
 SIDE_CLEARANCE_M = 0.5
@@ -97,15 +105,32 @@ BODY_HALF_LENGTH_M = 0.4
 RECOVER_REAR_M = 0.35
 
 
-def _branch_lateral(corridor: Any, along_m: float) -> float | None:
-    """Lateral offset to pass a branch of ``corridor`` at ``along_m`` (``None``: no branch).
+def _branch_lateral(building: Any, corridor: Any, along_m: float,
+                    lateral_now_m: float) -> float | None:
+    """Lateral offset to pass a branch of ``corridor`` at ``along_m`` (``None``: no branch,
+    or nothing to steer for).
 
-    The branch point's lateral offset, kept :data:`BRANCH_CLEARANCE_M` off the walls.
+    The branch point's lateral offset, kept :data:`BRANCH_CLEARANCE_M` off the walls. Where
+    the branch continues the corridor end-on (the next corridor runs the same way), its
+    whole width is the mouth: the robot keeps its line (``None``) when it lies within
+    :data:`CONTINUE_CLEARANCE_M` of the next corridor's walls (else it heads for the middle
+    of the mouth, as for any branch).
     """
     room_m = max(corridor.width_m / 2.0 - BRANCH_CLEARANCE_M, 0.0)
-    for point in corridor.branch_points:
-        if abs(point[0] - along_m) <= 0.5:
-            return max(-room_m, min(room_m, point[1]))
+    for index, point in enumerate(corridor.branch_points):
+        if abs(point[0] - along_m) > 0.5:
+            continue
+        for link in corridor.branches:
+            if link.branch != index or not building.has_corridor(link.corridor):
+                continue
+            other = building.corridor(link.corridor)
+            if not other.is_elevator and abs(
+                    math.sin(other.orientation_rad - corridor.orientation_rad)) < 0.5:
+                band_m = max(min(other.width_m, corridor.width_m) / 2.0
+                             - CONTINUE_CLEARANCE_M, 0.0)
+                if abs(lateral_now_m - point[1]) <= band_m:
+                    return None
+        return max(-room_m, min(room_m, point[1]))
     return None
 
 #: An advice given at one place (``at_m`` without ``until_m``) holds this close to it (m).
@@ -149,14 +174,20 @@ def _rear_clear(processed: Any) -> bool:
 
 
 def _guarded(command: MotionCommand, processed: Any, protection: bool,
-             heading_error_rad: float | None = None) -> MotionCommand:
+             heading_error_rad: float | None = None, *,
+             may_turn_round: bool = True) -> MotionCommand:
     """The navigator's command checked against the points around the body: no backing up
-    into something behind; a turn on the spot where the body's turning circle is not clear
-    becomes backing out when the target lies behind and the rear is clear (out of an
-    elevator cabin), else a slow forward arc (when nothing is in the protection field
-    ahead), turning away from the nearest thing when the target lies behind (either way
-    round will do)."""
+    into something behind (turning round on the spot to the target instead, with
+    ``may_turn_round`` and room for the body's turning circle); a turn on the spot where
+    the body's turning circle is not clear becomes backing out when the target lies behind
+    and the rear is clear (out of an elevator cabin), else a slow forward arc (when nothing
+    is in the protection field ahead), turning away from the nearest thing when the target
+    lies behind (either way round will do)."""
     if command.v_mps < 0.0 and not _rear_clear(processed):
+        if may_turn_round and heading_error_rad is not None and _sweep_clear(processed):
+            # the target lies just behind, but so does something else: face the target
+            return MotionCommand(0.0, math.copysign(TURN_OMEGA_RADPS, heading_error_rad),
+                                 command.stamp_s, "turning")
         return MotionCommand(0.0, 0.0, command.stamp_s, "stopped")
     if command.mode == "turning" and not _sweep_clear(processed):
         behind = heading_error_rad is not None and abs(heading_error_rad) > TURN_EITHER_RAD
@@ -367,8 +398,10 @@ class Executive:
         if backing is not None:
             command = backing
         else:
+            # out of a cabin backwards the robot must not turn round in it
             command = _guarded(self._navigate(features, verdict, protection, now_s), processed,
-                               protection, self._heading_error)
+                               protection, self._heading_error,
+                               may_turn_round=not ctx.target.reverse)
         put("modes", ctx.machines.states())
         put("command", command)
         self.command = command
@@ -505,7 +538,8 @@ class Executive:
         if same:
             delta_m = target.along_m - state.along_m
             lateral_m = (target.lateral_m if target.lateral_m is not None
-                         else _branch_lateral(goal, target.along_m))
+                         else _branch_lateral(building, goal, target.along_m,
+                                              state.lateral_m))
             if lateral_m is None or abs(delta_m) > APPROACH_M:
                 return self._along(goal, delta_m)
             # the last metres to a branch: head straight for the branch's mouth

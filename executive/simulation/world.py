@@ -609,6 +609,13 @@ class SimDeviceBus:
         if car is not None:
             car.call(stop, code, self.clock.now_s(), robot=self.robot)
 
+    def cancel_elevator_call(self, elevator: int) -> None:
+        """Withdraw this robot's calls of ``elevator`` (it gave up waiting, or its task was
+        interrupted): the car must not keep opening for a robot that is gone."""
+        car = self.world.elevators.get(elevator)
+        if car is not None:
+            car.cancel(self.robot)
+
     def select_floor(self, elevator: int, stop: int, code: Secret | None) -> None:
         """Select ``stop`` from inside ``elevator``."""
         self.requests.append(("floor", elevator))

@@ -323,6 +323,13 @@ class Corridor:
         x0, y0, _ = self.origin_m
         return (x0 + along_m * c - lateral_m * s, y0 + along_m * s + lateral_m * c)
 
+    def to_local(self, x_m: float, y_m: float) -> tuple[float, float]:
+        """Corridor-local ``(along, lateral)`` of a global point (inverse of :meth:`to_global`)."""
+        c, s = math.cos(self.orientation_rad), math.sin(self.orientation_rad)
+        x0, y0, _ = self.origin_m
+        dx, dy = x_m - x0, y_m - y0
+        return (dx * c + dy * s, -dx * s + dy * c)
+
     def branch_global(self, branch: int) -> tuple[float, float, float]:
         """Global ``(x, y, z)`` of branch point ``branch``."""
         along, lateral, z = self.branch_points[branch]

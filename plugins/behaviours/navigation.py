@@ -51,6 +51,14 @@ WAIT_BESIDE_M = 1.2
 BRANCH_WAIT_CLEARANCE_M = 0.7
 #: How close to the middle of the cabin the robot stops (m).
 CABIN_TOLERANCE_M = 0.15
+#: A blocked way out of the cabin is tried this many timeouts long before the ride fails.
+EXIT_ATTEMPTS = 5
+#: Entering a corridor from a side branch, the robot first drives straight across to
+#: within this of its centre line before it turns (m): turning at the mouth, 0.3 m from the
+#: wall, swings the body into the corner.
+ENTRY_TOLERANCE_M = 0.35
+#: Corridors meeting at less than this angle (sine) continue each other: no entry phase.
+CROSSING_SIN = 0.5
 
 
 def exit_lateral(ctx: RobotContext, corridor: int, along_m: float) -> float | None:
@@ -176,7 +184,9 @@ class ElevatorRide:
     """Call, wait, enter by line-tracking, select the floor, ride, exit: the ``elevator`` run.
 
     Each phase has ``timeout_s``; after a timeout the ride is retried up to ``attempts``
-    times in all (then FAILURE, so a selector can try another elevator).
+    times in all (then FAILURE, so a selector can try another elevator). Getting out at
+    the destination is not retried from the call: a blocked exit is waited out for up to
+    :data:`EXIT_ATTEMPTS` timeouts, each reported as an incident.
     """
 
     def __init__(self, ctx: RobotContext, *, elevator: int, from_stop: int, to_stop: int,
@@ -188,6 +198,7 @@ class ElevatorRide:
         self.timeout_s, self.attempts = timeout_s, attempts
         self.machine = ctx.machines.elevator
         self._tries = 0
+        self._exit_tries = 0
         self._deadline_s = 0.0
         cabin = ctx.building.corridor(elevator) if ctx.building is not None else None
         self.cabin_m = cabin.length_m / 2.0 if cabin is not None else 0.0
@@ -232,6 +243,14 @@ class ElevatorRide:
             corridor, along, lateral = self.wait_at
             self.ctx.drive_to(corridor, along, lateral_m=lateral)
 
+    def release(self) -> None:
+        """Withdraw the call unless the robot is aboard (the ride failed or was interrupted):
+        otherwise the car keeps serving a robot that has gone."""
+        cancel = getattr(self.ctx.devices, "cancel_elevator_call", None)
+        if cancel is not None and self.machine.state in (
+                "idle", "calling", "waiting", "doors_open", "entering", "failed"):
+            cancel(self.elevator)
+
     def _call(self) -> None:
         self._tries += 1
         self._approach()
@@ -243,11 +262,22 @@ class ElevatorRide:
         """Poll the cabin and the robot; RUNNING until out at the target floor."""
         ctx, m = self.ctx, self.machine
         cabin = ctx.devices.elevator_state(self.elevator)
+        if ctx.now_s() >= self._deadline_s and m.state == "exiting":
+            # at the destination already, the way out blocked (someone waits at the door):
+            # keep trying to get out; calling the car again would take it back
+            ctx.emit("incident", "elevator exit blocked", elevator=self.elevator)
+            self._exit_tries += 1
+            if self._exit_tries >= EXIT_ATTEMPTS:
+                ctx.machines.drive.fire("navigate")
+                return Status.FAILURE
+            self._phase()
+            return Status.RUNNING
         if ctx.now_s() >= self._deadline_s or cabin.state == "stuck":
             m.fire("timed_out")
             ctx.emit("incident", "elevator ride failed", elevator=self.elevator,
                      attempt=self._tries)
             if self._tries >= self.attempts:
+                self.release()
                 ctx.machines.drive.fire("navigate")
                 return Status.FAILURE
             m.fire("retry")
@@ -306,6 +336,7 @@ class _LegRun:
     doors: list[Any] = field(default_factory=list)
     process: DoorPassage | ElevatorRide | None = None
     queued_since_s: float | None = None  # waiting for another robot to clear the next door
+    entering: bool = False  # crossing from a side branch to the centre line first
 
 
 class RouteFollower:
@@ -357,9 +388,39 @@ class RouteFollower:
                  and not a.params.get("manual")),
                 key=lambda a: sign * a.at_m,
             )
-            self._drive(run)
+            if not self._enter(run):
+                self._drive(run)
         self.run = run
         return Status.RUNNING
+
+    def _enter(self, run: _LegRun) -> bool:
+        """Coming out of a side branch into ``run``'s corridor (the previous leg drove in a
+        corridor crossing this one), drive straight on to its centre line before turning
+        along it — from the branch's mouth a turn would swing the body into the corner.
+        False (nothing to do) when the robot is on the centre line already, came out of an
+        elevator (the ride's exit places it), or the corridors continue each other."""
+        building, state = self.ctx.building, self.ctx.state
+        if self.index == 0 or building is None or state.lost:
+            return False
+        prev, leg = self.legs[self.index - 1], run.leg
+        if (prev.from_stop is not None or prev.corridor == leg.corridor
+                or not (building.has_corridor(prev.corridor)
+                        and building.has_corridor(leg.corridor))):
+            return False
+        here, there = building.corridor(prev.corridor), building.corridor(leg.corridor)
+        if there.is_elevator or here.is_elevator or abs(
+                math.sin(there.orientation_rad - here.orientation_rad)) < CROSSING_SIN:
+            return False
+        along_m, lateral_m = there.to_local(state.pose.x_m, state.pose.y_m)
+        if abs(lateral_m) <= ENTRY_TOLERANCE_M:
+            return False
+        # straight across: the point of the centre line abeam the robot, within the mouth
+        mouth_m = max(here.width_m / 2.0 - ENTRY_TOLERANCE_M, 0.0)
+        along_m = max(leg.from_m - mouth_m, min(leg.from_m + mouth_m, along_m))
+        run.entering = True
+        self.ctx.drive_to(leg.corridor, along_m, self._advice(leg.corridor),
+                          tolerance_m=ENTRY_TOLERANCE_M, lateral_m=0.0)
+        return True
 
     def _drive(self, run: _LegRun) -> None:
         leg = run.leg
@@ -377,7 +438,7 @@ class RouteFollower:
         run = self.run
         if run is None:
             return
-        if isinstance(run.process, DoorPassage):
+        if run.process is not None:
             run.process.release()
         release = getattr(self.ctx.devices, "release_door", None)
         number = _door_number(run.doors[0]) if run.doors else None
@@ -449,6 +510,11 @@ class RouteFollower:
                 run.process = None
                 if rode:
                     return self._next_leg()
+                self._drive(run)
+            return Status.RUNNING
+        if run.entering:
+            if self.ctx.target.reached(self.ctx.state):
+                run.entering = False
                 self._drive(run)
             return Status.RUNNING
         if run.doors and (queued := self._queue_for_door(run)) is not None:

@@ -89,7 +89,10 @@ class SimulatedElevator(Device):
 
     def cancel(self, robot: str) -> None:
         """Drop ``robot``'s calls (it gave up waiting or was rerouted)."""
-        self.queue = deque(c for c in self.queue if c[0] != robot)
+        if any(c[0] == robot for c in self.queue):
+            self.queue = deque(c for c in self.queue if c[0] != robot)
+            log.info("elevator_call_cancelled", layer="simulation", elevator=self.number,
+                     robot=robot, queue=len(self.queue))
 
     def can_board(self, robot: str, stop: int) -> bool:
         """The car is at ``stop`` with its doors open, empty, and ``robot`` is first in line."""

@@ -143,6 +143,58 @@ def test_blackboard_reference_is_read_at_tick_time(tmp_path, registry, tiny) -> 
     assert root.status == Status.SUCCESS
 
 
+def _ride_to_the_exit(tmp_path, registry, namespace):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
+    """A ride_elevator tree on robobench's first elevator, from floor 0 to 1, up to the
+    moment the robot is to drive out at floor 1."""
+    building = load_building(BUILDINGS / "robobench")
+    elevator = building.elevators[0]
+    ctx, clock, devices = _world(building, namespace, corridor=1, along_m=5.0, floor=0)
+    root = build_tree(_mission(tmp_path, registry,
+                               f"  type: ride_elevator\n  elevator: {elevator.number}\n"
+                               "  to_floor: 1\n"), registry=registry, namespace=namespace)
+    ctx.machines.drive.force("autonomous")
+    root.tick_once()
+    ctx.state.line_seen = True
+    root.tick_once()
+    ctx.state.corridor, ctx.state.along_m = elevator.number, ctx.target.along_m
+    root.tick_once()
+    clock.advance(10.0)
+    root.tick_once()
+    assert ctx.machines.elevator.state == "exiting"
+    return ctx, clock, devices, root
+
+
+def test_a_blocked_way_out_of_the_car_is_waited_out_not_called_again(tmp_path, registry) -> None:
+    """Someone stands in front of the car at the destination: each timeout is an incident
+    and the robot keeps trying to get out (it once called the car back to the floor it
+    came from, drove out forwards there and wedged itself beside the door)."""
+    from plugins.behaviours.navigation import EXIT_ATTEMPTS
+
+    ctx, clock, devices, root = _ride_to_the_exit(tmp_path, registry, "/blocked")
+    calls = list(devices.requests)
+    exit_target = ctx.target
+    for attempt in range(1, EXIT_ATTEMPTS):
+        clock.advance(61.0)
+        root.tick_once()
+        assert root.status == Status.RUNNING
+        assert ctx.machines.elevator.state == "exiting"
+        assert ctx.target == exit_target and devices.requests == calls  # no new call
+        assert len(ctx.events.of_kind("incident")) == attempt
+    # the way clears: out
+    ctx.state.corridor, ctx.state.along_m, ctx.state.floor = (exit_target.corridor,
+                                                               exit_target.along_m, 1)
+    ctx.state.lateral_m = exit_target.lateral_m
+    root.tick_once()
+    assert root.status == Status.SUCCESS
+    # never clearing, the ride fails after EXIT_ATTEMPTS timeouts
+    ctx, clock, devices, root = _ride_to_the_exit(tmp_path, registry, "/never")
+    for _ in range(EXIT_ATTEMPTS):
+        clock.advance(61.0)
+        root.tick_once()
+    assert root.status == Status.FAILURE
+    assert len(ctx.events.of_kind("incident")) == EXIT_ATTEMPTS
+
+
 def test_elevator_ride_with_fake_cabin(tmp_path, registry) -> None:
     building = load_building(BUILDINGS / "robobench")
     elevator = building.elevators[0]

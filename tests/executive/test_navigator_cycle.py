@@ -171,3 +171,27 @@ def test_the_catalog_route_planner_plans_from_the_robots_corridor_position() -> 
     route = catalog_route_planner()(ctx, ctx.find_place("C2-T12"))
     assert route.legs[0].corridor == 1 and math.isclose(route.legs[0].from_m, 4.8)
     assert route.legs[-1].corridor == 0
+
+
+def test_a_target_just_behind_with_something_behind_the_robot_turns_round_to_it() -> None:
+    """Backing to a target less than REVERSE_M behind is refused when something stands
+    right behind the body; then the robot turns round on the spot to face the target
+    (once it stood still for good, waiting for a rear that never cleared), unless it must
+    not turn (backing out of a cabin) or has no room to."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from executive.cycle import _guarded
+    from executive.datatypes import MotionCommand
+
+    back = MotionCommand(-0.15, 0.0, 1.0, "reversing")
+    behind = SimpleNamespace(x_m=np.array([-0.6, 3.0]), y_m=np.array([0.0, 0.0]))
+    turned = _guarded(back, behind, False, -2.8)
+    assert turned.mode == "turning" and turned.v_mps == 0.0 and turned.omega_radps < 0.0
+    assert _guarded(back, behind, False, 2.8).omega_radps > 0.0
+    assert _guarded(back, behind, False, 2.8, may_turn_round=False).mode == "stopped"
+    boxed = SimpleNamespace(x_m=np.array([-0.6, 0.0]), y_m=np.array([0.0, 0.45]))
+    assert _guarded(back, boxed, False, 2.8).mode == "stopped"
+    clear = SimpleNamespace(x_m=np.array([3.0]), y_m=np.array([0.0]))
+    assert _guarded(back, clear, False, 2.8) == back

@@ -91,17 +91,31 @@ def _two_robots(building, catalog, starts, goals, *, on_step, seconds=150.0,  # 
     """r1 and r2 set off from ``starts`` (offices in corridor 0, facing each other: r1
     down the corridor, r2 up) to ``goals`` with their own executives; ``on_step(agents)``
     after every cycle; returns ``{robot: last event kind}``."""
+    return drive_robots(building, catalog, starts, goals, yaws=(-math.pi / 2.0, math.pi / 2.0),
+                        on_step=on_step, seconds=seconds, centred=centred)
+
+
+def drive_robots(building, catalog, starts, goals, *, yaws, on_step=None, seconds=150.0,  # type: ignore[no-untyped-def]  # noqa: ANN001, F811
+                 centred=False):
+    """Robots r1, r2, ... set off from ``starts`` (poses, or offices: on corridor 0's centre
+    line with ``centred``), heading ``yaws``, to ``goals`` with their own executives;
+    ``on_step(agents)`` after every cycle; asserts that no body touched anything; returns
+    ``{robot: last event kind}``."""
     from executive.simulation.agents import ExecutiveAgent, Task
     from executive.simulation.world import World, robot_poses
 
-    poses = robot_poses(building, ["r1", "r2"], list(starts))
-    robots = {name: (Pose(0.0 if centred else poses[name].x_m, poses[name].y_m, yaw, 0), 1.0)
-              for name, yaw in (("r1", -math.pi / 2.0), ("r2", math.pi / 2.0))}
+    names = [f"r{i + 1}" for i in range(len(starts))]
+    poses = dict(zip(names, starts, strict=True))  # a Pose as it is, an office by its door
+    poses.update(robot_poses(building, [n for n in names if not isinstance(poses[n], Pose)],
+                             [s for s in starts if not isinstance(s, Pose)]))
+    robots = {name: (Pose(0.0 if centred else poses[name].x_m, poses[name].y_m, yaw,
+                          poses[name].floor), 1.0)
+              for name, yaw in zip(names, yaws, strict=True)}
     world = World(building=building, robots=robots, seed=1, catalog=catalog,
                   people_per_floor=0)
     clock = SimClock(start_s=9 * 3600.0)
     agents = [ExecutiveAgent(name=n, world=world, clock=clock, catalog=catalog)
-              for n in ("r1", "r2")]
+              for n in names]
     for agent, goal in zip(agents, goals, strict=True):
         agent.start(Task("deliver", f"j-{agent.name}", None, building.find_place(goal)),
                     clock.now_s())
@@ -113,12 +127,14 @@ def _two_robots(building, catalog, starts, goals, *, on_step, seconds=150.0,  # 
             if agent.busy:
                 for event in agent.step(now, dt):
                     outcomes[agent.name] = event.kind
-        on_step(agents)
+        if on_step is not None:
+            on_step(agents)
         world.step(now + dt, dt)
         clock.advance(dt)
         if not any(agent.busy for agent in agents):
             break
-    assert all(agent.robot.collisions == 0 for agent in agents)
+    assert all(agent.robot.collisions == 0 for agent in agents), [
+        (agent.name, agent.robot.collisions) for agent in agents]
     return outcomes
 
 
