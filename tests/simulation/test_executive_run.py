@@ -128,3 +128,17 @@ def test_same_seed_same_events_across_processes(tmp_path) -> None:  # type: igno
                        env=env, check=True, capture_output=True, timeout=300)
         outs.append((out / "events.jsonl").read_bytes())
     assert outs[0] == outs[1] and len(outs[0]) > 1000
+
+
+@pytest.mark.slow
+def test_the_default_working_day_delivers_every_job(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The main job as `ariadne simulate` runs it (the installed plugins, the scenario's
+    seed): all five layers and three robots for 7 h 45 min; every job delivered."""
+    from executive.simulation.run import run_simulation
+    from executive.simulation.scenario import default_scenario_path
+
+    report, _ = run_simulation(load_scenario(default_scenario_path()), out_dir=tmp_path,
+                               plots=False)
+    jobs = report["jobs"]
+    assert jobs["submitted"] == 20
+    assert jobs["delivered"] == jobs["submitted"], report["failed_reasons"]

@@ -180,3 +180,19 @@ def test_two_robots_at_a_door_take_turns_and_wait_back(building, executive_catal
     assert outcomes == {"r1": "delivered", "r2": "delivered"}, outcomes
     near = [d for d in waited_at if d < DOOR_QUEUE_M + 0.5]
     assert near and min(near) > DOOR_QUEUE_M - 1.0  # the one kept waiting stood back
+
+
+def test_a_robot_that_gives_up_withdraws_its_elevator_call(building, sim_catalog) -> None:  # type: ignore[no-untyped-def]  # noqa: F811
+    """A call left behind by a robot that gave up kept the car opening for it at that floor
+    for hours, while the robots behind it in the queue timed out."""
+    world = make_world(building, sim_catalog, starts=("C1-T12", "C1-T14"), people=0)
+    clock = SimClock()
+    a, b = SimDeviceBus(world, "r1", clock), SimDeviceBus(world, "r2", clock)
+    car = world.elevators[30]
+    a.call_elevator(30, 1, building.corridor(30).code("call", 1))
+    b.call_elevator(30, 0, building.corridor(30).code("call", 0))
+    assert [robot for robot, _ in car.queue] == ["r1", "r2"]
+    a.cancel_elevator_call(30)
+    assert list(car.queue) == [("r2", 0)]
+    a.cancel_elevator_call(30)  # nothing left to withdraw: no error
+    assert list(car.queue) == [("r2", 0)]
