@@ -120,16 +120,14 @@ def _branch_lateral(building: Any, corridor: Any, along_m: float,
     for index, point in enumerate(corridor.branch_points):
         if abs(point[0] - along_m) > 0.5:
             continue
-        for link in corridor.branches:
-            if link.branch != index or not building.has_corridor(link.corridor):
-                continue
-            other = building.corridor(link.corridor)
-            if not other.is_elevator and abs(
-                    math.sin(other.orientation_rad - corridor.orientation_rad)) < 0.5:
-                band_m = max(min(other.width_m, corridor.width_m) / 2.0
-                             - CONTINUE_CLEARANCE_M, 0.0)
-                if abs(lateral_now_m - point[1]) <= band_m:
-                    return None
+        link = corridor.link(index)
+        other = (building.corridor(link.corridor)
+                 if link is not None and building.has_corridor(link.corridor) else None)
+        if other is not None and not other.is_elevator and not corridor.crosses(other):
+            band_m = max(min(other.width_m, corridor.width_m) / 2.0 - CONTINUE_CLEARANCE_M,
+                         0.0)
+            if abs(lateral_now_m - point[1]) <= band_m:
+                return None
         return max(-room_m, min(room_m, point[1]))
     return None
 
@@ -566,8 +564,7 @@ class Executive:
         # LOOKAHEAD_M further along it towards the target
         pose = state.pose
         c, s = math.cos(goal.orientation_rad), math.sin(goal.orientation_rad)
-        dx, dy = pose.x_m - goal.origin_m[0], pose.y_m - goal.origin_m[1]
-        along_m, lateral_m = dx * c + dy * s, -dx * s + dy * c
+        along_m, lateral_m = goal.to_local(pose.x_m, pose.y_m)
         delta_m = target.along_m - along_m
         ahead_m = max(-LOOKAHEAD_M, min(LOOKAHEAD_M, delta_m))
         vx, vy = ahead_m * c + lateral_m * s, ahead_m * s - lateral_m * c

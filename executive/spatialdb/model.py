@@ -77,6 +77,10 @@ _SINGLE_KINDS = {
     46: ElementKind.OPTICAL_LINE,
 }
 
+#: Two corridors meeting at this sine of their angle or more cross each other; below it one
+#: continues the other end-on.
+CROSSING_SIN = 0.5
+
 #: Material numbers of the format (field 7 of a wall element); the model keeps the int.
 MATERIALS = {0: "none", 1: "concrete", 2: "plaster", 3: "wood", 4: "metal", 5: "glass"}
 
@@ -329,6 +333,11 @@ class Corridor:
         x0, y0, _ = self.origin_m
         dx, dy = x_m - x0, y_m - y0
         return (dx * c + dy * s, -dx * s + dy * c)
+
+    def crosses(self, other: Corridor) -> bool:
+        """Whether ``other`` runs across this corridor (at :data:`CROSSING_SIN` or more of a
+        right angle) rather than continuing it."""
+        return abs(math.sin(other.orientation_rad - self.orientation_rad)) >= CROSSING_SIN
 
     def branch_global(self, branch: int) -> tuple[float, float, float]:
         """Global ``(x, y, z)`` of branch point ``branch``."""

@@ -57,8 +57,6 @@ EXIT_ATTEMPTS = 5
 #: within this of its centre line before it turns (m): turning at the mouth, 0.3 m from the
 #: wall, swings the body into the corner.
 ENTRY_TOLERANCE_M = 0.35
-#: Corridors meeting at less than this angle (sine) continue each other: no entry phase.
-CROSSING_SIN = 0.5
 
 
 def exit_lateral(ctx: RobotContext, corridor: int, along_m: float) -> float | None:
@@ -244,11 +242,10 @@ class ElevatorRide:
             self.ctx.drive_to(corridor, along, lateral_m=lateral)
 
     def release(self) -> None:
-        """Withdraw the call unless the robot is aboard (the ride failed or was interrupted):
-        otherwise the car keeps serving a robot that has gone."""
+        """Withdraw the robot's call (the ride failed or was interrupted): otherwise the car
+        keeps serving a robot that has gone. A robot aboard has no call left to withdraw."""
         cancel = getattr(self.ctx.devices, "cancel_elevator_call", None)
-        if cancel is not None and self.machine.state in (
-                "idle", "calling", "waiting", "doors_open", "entering", "failed"):
+        if cancel is not None:
             cancel(self.elevator)
 
     def _call(self) -> None:
@@ -408,8 +405,7 @@ class RouteFollower:
                         and building.has_corridor(leg.corridor))):
             return False
         here, there = building.corridor(prev.corridor), building.corridor(leg.corridor)
-        if there.is_elevator or here.is_elevator or abs(
-                math.sin(there.orientation_rad - here.orientation_rad)) < CROSSING_SIN:
+        if not here.crosses(there):
             return False
         along_m, lateral_m = there.to_local(state.pose.x_m, state.pose.y_m)
         if abs(lateral_m) <= ENTRY_TOLERANCE_M:

@@ -13,14 +13,19 @@ from executive.fleet import vda5050
 from executive.fleet.vda5050 import HeaderFactory, MessageError, RobotStateReport
 
 
-def _order(building):
+def _dispatcher(building):
+    """A dispatcher on its own in-process bus and an in-memory job store."""
     from executive.fleet.bus import InProcessBus
     from executive.fleet.dispatch import FleetDispatcher
     from executive.fleet.jobstore import JobStore
     from executive.pluginmanager import load_catalog
 
-    d = FleetDispatcher(store=JobStore(":memory:"), bus=InProcessBus(), building=building,
-                        catalog=load_catalog())
+    return FleetDispatcher(store=JobStore(":memory:"), bus=InProcessBus(), building=building,
+                           catalog=load_catalog())
+
+
+def _order(building):
+    d = _dispatcher(building)
     route_a = d._plan("C2-T11", "C2-T12")
     route_b = d._plan("C2-T12", "C3-T311")
     x, y, f = d.place_xy("C2-T12")

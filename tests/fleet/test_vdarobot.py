@@ -7,17 +7,7 @@ from typing import Any
 from executive.fleet import vda5050
 from executive.fleet.bus import InProcessBus
 from executive.fleet.vdarobot import DEVICE_PREFIX, KinematicVdaRobot, device_topic
-from tests.fleet.test_vda5050 import _order
-
-
-def _place(building: Any, name: str) -> tuple[float, float, int]:
-    from executive.fleet.dispatch import FleetDispatcher
-    from executive.fleet.jobstore import JobStore
-    from executive.pluginmanager import load_catalog
-
-    d = FleetDispatcher(store=JobStore(":memory:"), bus=InProcessBus(), building=building,
-                        catalog=load_catalog())
-    return d.place_xy(name)
+from tests.fleet.test_vda5050 import _dispatcher, _order
 
 
 def test_a_door_closing_behind_the_robot_does_not_hide_the_cars_arrival(building):
@@ -43,7 +33,7 @@ def test_a_door_closing_behind_the_robot_does_not_hide_the_cars_arrival(building
     devices.subscribe(f"{DEVICE_PREFIX}/+/+/command", answer)
     order = _order(building)  # C2-T11 -> C2-T12 -> (elevator) C3-T311
     robot = KinematicVdaRobot(serial="r1", bus=hub.client(), speed_mps=25.0, service_s=0.0,
-                              device_timeout_s=5.0, start=_place(building, "C2-T12"))
+                              device_timeout_s=5.0, start=_dispatcher(building).place_xy("C2-T12"))
     robot.connect()
     hub.publish(robot.topic("order"), order)
     assert robot.order is not None
