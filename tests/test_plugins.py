@@ -6,6 +6,8 @@ import inspect
 import json
 import os
 import re
+import subprocess
+import sys
 import tomllib
 
 import pytest
@@ -120,3 +122,22 @@ def test_executive_never_imports_plugins_by_name() -> None:
         if pattern.search(p.read_text(encoding="utf-8"))
     ]
     assert offenders == []
+
+
+#: Libraries too slow to import for a command that does not use them (each 0.3-1 s).
+HEAVY_LIBRARIES = ("numba", "matplotlib", "ortools", "rosbags", "fastapi", "paho")
+
+
+def test_listing_the_plugins_imports_no_heavy_library() -> None:
+    """Every command builds the catalog, which imports every plugin module: those modules
+    import numba, matplotlib and the like when a plugin is used, not at import."""
+    probe = (
+        "import sys\n"
+        "from executive.pluginmanager import load_catalog\n"
+        "from executive.cli.main import app\n"
+        "load_catalog()\n"
+        f"print(sorted(m for m in {HEAVY_LIBRARIES!r} if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "[]"

@@ -15,11 +15,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
-from executive.datalayer._kernels import project_kernel
 from executive.datatypes import Pose, Scan, frozen_array
+
+
+def compiled_kernels() -> ModuleType:
+    """The numba loops of layer I (:mod:`executive.datalayer._kernels`).
+
+    Imported on the first scan, not with this module: numba takes most of a second to
+    import, which every command paid at start-up, scans or not.
+    """
+    from executive.datalayer import _kernels
+
+    return _kernels
 
 
 class BeamGeometry:
@@ -75,8 +86,8 @@ class BeamGeometry:
         """
         r = np.asarray(ranges_m, dtype=np.float64)
         if r.ndim == 1 and r.shape == self.cos.shape:  # one scan: the compiled loop
-            return project_kernel(r, self.cos, self.sin, self.origin_x_m, self.origin_y_m,
-                                  self.centred)
+            return compiled_kernels().project_kernel(r, self.cos, self.sin, self.origin_x_m,
+                                                     self.origin_y_m, self.centred)
         return self._project_numpy(r)
 
     def _project_numpy(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -40,13 +40,7 @@ from typing import Any, cast
 import numpy as np
 import yaml
 
-from executive.datalayer._kernels import (
-    SHAPE_RECTANGLE,
-    SHAPE_SEMICIRCLE,
-    check_points_kernel,
-    round_kernel,
-)
-from executive.datalayer.points import BeamGeometry
+from executive.datalayer.points import BeamGeometry, compiled_kernels
 from executive.datatypes import ZoneState, ZoneVerdict
 from executive.errors import ConfigError, ConfigErrors
 from executive.yamlfile import compose_yaml
@@ -271,8 +265,10 @@ class ZoneSet:
         self._last_active: tuple[float, tuple[int, ...]] | None = None
         self._compiled: dict[tuple[int, float, float, Any], CompiledZones] = {}
         # the point path's compiled loop: shape code and parameters per zone
-        self._shapes = np.array([SHAPE_RECTANGLE if z.shape is ZoneShape.RECTANGLE
-                                 else SHAPE_SEMICIRCLE for z in self.zones], dtype=np.int64)
+        kernels = compiled_kernels()
+        self._shapes = np.array([kernels.SHAPE_RECTANGLE if z.shape is ZoneShape.RECTANGLE
+                                 else kernels.SHAPE_SEMICIRCLE for z in self.zones],
+                                dtype=np.int64)
         self._params = np.array(
             [(z.x_min_m, z.x_max_m, z.y_min_m, z.y_max_m, 0.0)
              if z.shape is ZoneShape.RECTANGLE else
@@ -290,7 +286,8 @@ class ZoneSet:
         """``ranges_m`` rounded to the nearest multiple of :attr:`range_resolution_m` (a new
         read-only array; ``inf``, ``nan`` and the sign are kept)."""
         if type(ranges_m) is np.ndarray and ranges_m.ndim == 1 and ranges_m.dtype == np.float64:
-            out = round_kernel(ranges_m, self._steps_per_m)  # one scan: the compiled loop
+            # one scan: the compiled loop
+            out = compiled_kernels().round_kernel(ranges_m, self._steps_per_m)
         else:
             with np.errstate(over="ignore", invalid="ignore"):
                 out = np.rint(np.multiply(ranges_m, self._steps_per_m, dtype=np.float64))
@@ -362,7 +359,7 @@ class ZoneSet:
         order = self._active_arrays.get(ids)
         if order is None:
             order = self._active_arrays[ids] = np.array(ids, dtype=np.int64)
-        valid_beams, nearest2, first, last = check_points_kernel(
+        valid_beams, nearest2, first, last = compiled_kernels().check_points_kernel(
             x, y, self._shapes, self._params, order)
         nearest = math.sqrt(nearest2)
         chosen: int | None = None

@@ -72,19 +72,20 @@ from executive.datatypes import Features, ProcessedScan
 from executive.errors import ConfigError
 from executive.hookspecs import hookimpl
 from executive.interfaces import FeatureExtractor
-from plugins.features import roco_jit as jit
+from plugins.features import roco_layout as layout
 from plugins.features.corridor import LandmarkRules, ObstacleRules, no_corridor, with_overrides
-from plugins.features.roco_jit import REASONS, features_packed
 from plugins.features.roco_landmarks import landmarks_from, new_features, obstacles_from
+from plugins.features.roco_layout import REASONS
 
 log = structlog.get_logger()
 
 # The packed kernel result's layout, bound once (module attribute lookups cost per call).
 _INF = math.inf
-_H_WIDTH, _H_WALL, _H_NAV, _H_QUALITY = jit.H_WIDTH, jit.H_WALL, jit.H_NAV, jit.H_QUALITY
-_H_KEEP_X, _H_KEEP_Y, _H_RIGHT, _H_LEFT = jit.H_KEEP_X, jit.H_KEEP_Y, jit.H_RIGHT, jit.H_LEFT
-_H_N_LANDMARKS, _H_N_OBSTACLES = jit.H_N_LANDMARKS, jit.H_N_OBSTACLES
-_N_HEAD, _LM_COLS = jit.N_HEAD, jit.LM_COLS
+_H_WIDTH, _H_WALL, _H_NAV = layout.H_WIDTH, layout.H_WALL, layout.H_NAV
+_H_QUALITY, _H_KEEP_X, _H_KEEP_Y = layout.H_QUALITY, layout.H_KEEP_X, layout.H_KEEP_Y
+_H_RIGHT, _H_LEFT = layout.H_RIGHT, layout.H_LEFT
+_H_N_LANDMARKS, _H_N_OBSTACLES = layout.H_N_LANDMARKS, layout.H_N_OBSTACLES
+_N_HEAD, _LM_COLS = layout.N_HEAD, layout.LM_COLS
 
 
 @dataclass(frozen=True)
@@ -159,6 +160,10 @@ class RocoExtractor(FeatureExtractor):
         # One vector for the compiled call: each array argument costs its unboxing.
         self._params = np.concatenate(
             [self._prm, self._lprm, self._oprm, np.array([float(self._want)])])
+        # numba loads with the first extractor, not with the plugin list
+        from plugins.features.roco_jit import features_packed
+
+        self._features_packed = features_packed
 
     # ----------------------------------------------------------------- public
 
@@ -223,7 +228,7 @@ class RocoExtractor(FeatureExtractor):
             seeded = theta0 == theta0 and abs(theta0) != _INF  # finite
             if not seeded:
                 theta0 = 0.0
-        vals = features_packed(x, y, theta0, seeded, self._params).tolist()
+        vals = self._features_packed(x, y, theta0, seeded, self._params).tolist()
         status = vals[0]
         if status != 0.0:
             return no_corridor(stamp_s, self.name, REASONS[int(status)].format(vals[1]))
@@ -253,55 +258,55 @@ class RocoExtractor(FeatureExtractor):
 def _parameters(o: RocoOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The kernels' parameter vectors (see :mod:`plugins.features.roco_jit`)."""
     res = o.width_resolution_m
-    prm = np.zeros(jit.N_PARAMS)
-    prm[jit.P_BIN] = o.bin_m
-    prm[jit.P_RES] = res
-    prm[jit.P_TOL] = o.width_tolerance_m
-    prm[jit.P_MIN_W] = o.min_width_m
-    prm[jit.P_MAX_W] = o.max_width_m
-    prm[jit.P_MAX_ALONG] = o.max_along_m
-    prm[jit.P_MIN_POINTS] = o.min_points
-    prm[jit.P_MIN_BINS] = o.min_bins
-    prm[jit.P_MIN_SPAN] = o.min_span_m
-    prm[jit.P_MIN_SUPPORT] = o.min_support
-    prm[jit.P_MAX_ORIENT] = o.max_orientation_rad
-    prm[jit.P_TANGENT] = float(o.tangent_seed)
-    prm[jit.P_ITERATE] = float(o.iterate)
-    prm[jit.P_MAX_ITER] = o.max_iterations
-    prm[jit.P_CONVERGED] = o.converged_rad
-    prm[jit.P_SUBBIN] = float(o.subbin)
-    prm[jit.P_FIT] = float(o.fit)
-    prm[jit.P_FIT_TOL] = o.fit_tolerance_m
-    prm[jit.P_LO_Q] = int(o.min_width_m / res)
-    prm[jit.P_HI_Q] = int(math.ceil(o.max_width_m / res))
-    prm[jit.P_TOL_Q] = max(int(round(o.width_tolerance_m / res)), 0)
-    prm[jit.P_TOL_Q1] = max(int(round(o.width_tolerance_m / res)), 1)
-    prm[jit.P_SIDE_CAP] = o.side_vote_cap_m
-    prm[jit.P_COVER_CAP] = o.wall_cover_cap_m
-    prm[jit.P_WALL_MARGIN] = o.wall_margin if o.fit and o.wall_check else 0.0
-    prm[jit.P_MAX_JUMP] = o.max_jump_rad
-    prm[jit.P_KEEP_LEFT] = float(o.keep_side == "left")
-    prm[jit.P_KEEP_DIST] = o.keep_distance_m
+    prm = np.zeros(layout.N_PARAMS)
+    prm[layout.P_BIN] = o.bin_m
+    prm[layout.P_RES] = res
+    prm[layout.P_TOL] = o.width_tolerance_m
+    prm[layout.P_MIN_W] = o.min_width_m
+    prm[layout.P_MAX_W] = o.max_width_m
+    prm[layout.P_MAX_ALONG] = o.max_along_m
+    prm[layout.P_MIN_POINTS] = o.min_points
+    prm[layout.P_MIN_BINS] = o.min_bins
+    prm[layout.P_MIN_SPAN] = o.min_span_m
+    prm[layout.P_MIN_SUPPORT] = o.min_support
+    prm[layout.P_MAX_ORIENT] = o.max_orientation_rad
+    prm[layout.P_TANGENT] = float(o.tangent_seed)
+    prm[layout.P_ITERATE] = float(o.iterate)
+    prm[layout.P_MAX_ITER] = o.max_iterations
+    prm[layout.P_CONVERGED] = o.converged_rad
+    prm[layout.P_SUBBIN] = float(o.subbin)
+    prm[layout.P_FIT] = float(o.fit)
+    prm[layout.P_FIT_TOL] = o.fit_tolerance_m
+    prm[layout.P_LO_Q] = int(o.min_width_m / res)
+    prm[layout.P_HI_Q] = int(math.ceil(o.max_width_m / res))
+    prm[layout.P_TOL_Q] = max(int(round(o.width_tolerance_m / res)), 0)
+    prm[layout.P_TOL_Q1] = max(int(round(o.width_tolerance_m / res)), 1)
+    prm[layout.P_SIDE_CAP] = o.side_vote_cap_m
+    prm[layout.P_COVER_CAP] = o.wall_cover_cap_m
+    prm[layout.P_WALL_MARGIN] = o.wall_margin if o.fit and o.wall_check else 0.0
+    prm[layout.P_MAX_JUMP] = o.max_jump_rad
+    prm[layout.P_KEEP_LEFT] = float(o.keep_side == "left")
+    prm[layout.P_KEEP_DIST] = o.keep_distance_m
     r = o.landmark_rules
-    lp = np.zeros(jit.N_LPARAMS)
-    lp[jit.L_MIN_DEPTH] = r.min_depth_m
-    lp[jit.L_DOOR_MIN] = r.door_min_m
-    lp[jit.L_DOOR_MAX] = r.door_max_m
-    lp[jit.L_BRANCH_DEPTH] = r.branch_min_depth_m
-    lp[jit.L_BRANCH_MIN] = r.branch_min_m
-    lp[jit.L_EXT_MAX] = r.extinguisher_max_m
-    lp[jit.L_MAX_BUMP] = r.max_bump_depth_m
-    lp[jit.L_MIN_EXTENT] = r.min_extent_m
-    lp[jit.L_EDGE_GAP] = o.edge_gap_m
-    lp[jit.L_MIN_POINTS] = o.landmark_min_points
-    lp[jit.L_MAX_SPACING] = o.landmark_max_spacing_m
-    lp[jit.L_MIN_SHARE] = o.landmark_min_share
-    lp[jit.L_FLATNESS] = o.bump_flatness_m
-    lp[jit.L_END_POINTS] = o.end_min_points
-    lp[jit.L_END_COVER] = o.end_min_cover
-    lp[jit.L_WANT] = float(o.landmarks)
-    lp[jit.L_ATTACH_GAP] = o.bump_attach_gap_m
-    lp[jit.L_OCCLUSION] = float(o.landmark_occlusion)
+    lp = np.zeros(layout.N_LPARAMS)
+    lp[layout.L_MIN_DEPTH] = r.min_depth_m
+    lp[layout.L_DOOR_MIN] = r.door_min_m
+    lp[layout.L_DOOR_MAX] = r.door_max_m
+    lp[layout.L_BRANCH_DEPTH] = r.branch_min_depth_m
+    lp[layout.L_BRANCH_MIN] = r.branch_min_m
+    lp[layout.L_EXT_MAX] = r.extinguisher_max_m
+    lp[layout.L_MAX_BUMP] = r.max_bump_depth_m
+    lp[layout.L_MIN_EXTENT] = r.min_extent_m
+    lp[layout.L_EDGE_GAP] = o.edge_gap_m
+    lp[layout.L_MIN_POINTS] = o.landmark_min_points
+    lp[layout.L_MAX_SPACING] = o.landmark_max_spacing_m
+    lp[layout.L_MIN_SHARE] = o.landmark_min_share
+    lp[layout.L_FLATNESS] = o.bump_flatness_m
+    lp[layout.L_END_POINTS] = o.end_min_points
+    lp[layout.L_END_COVER] = o.end_min_cover
+    lp[layout.L_WANT] = float(o.landmarks)
+    lp[layout.L_ATTACH_GAP] = o.bump_attach_gap_m
+    lp[layout.L_OCCLUSION] = float(o.landmark_occlusion)
     q = o.obstacle_rules
     op = np.array([q.margin_m, q.gap_m, float(q.min_points), q.person_max_m, q.robot_max_m,
                    float(o.obstacles), q.protection_m, q.warning_m])

@@ -33,7 +33,7 @@ from executive.datatypes import (
     ObstacleClass,
     ZoneState,
 )
-from plugins.features.roco_jit import (
+from plugins.features.roco_layout import (
     K_BRANCH,
     K_DOOR,
     K_END,
