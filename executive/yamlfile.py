@@ -28,9 +28,11 @@ it arrives. The nodes are the same :mod:`yaml.nodes` objects, with the same tags
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,6 +42,7 @@ from yaml.events import (
     CollectionStartEvent,
     DocumentStartEvent,
     MappingEndEvent,
+    MappingStartEvent,
     ScalarEvent,
     SequenceEndEvent,
     SequenceStartEvent,
@@ -50,7 +53,8 @@ from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 # escape_controls lives with the errors; it stays importable from here too
 from executive.errors import CONTROL_CHARACTERS, ConfigError, escape_controls
 
-__all__ = ["DEFAULT_LIMITS", "YamlLimits", "compose_yaml", "escape_controls", "read_yaml_file"]
+__all__ = ["DEFAULT_LIMITS", "YamlLimits", "compose_yaml", "escape_controls", "paused_gc",
+           "read_yaml_file"]
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,7 @@ DEFAULT_LIMITS = YamlLimits()
 _CORE = "tag:yaml.org,2002:"
 _CORE_TAGS = frozenset(_CORE + t for t in ("str", "int", "float", "bool", "null", "seq", "map"))
 _INT_TAG = _CORE + "int"
+_STR_TAG = _CORE + "str"
 # What PyYAML's reader refuses anywhere in a stream (see yaml.reader.Reader.NON_PRINTABLE).
 _NOT_PRINTABLE = re.compile("[^\x09\x0a\x0d\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd"
                             "\U00010000-\U0010ffff]")
@@ -83,6 +88,30 @@ if yaml.__with_libyaml__:  # the C parser: about 20 times faster, same events an
 else:  # pragma: no cover - PyYAML built without libyaml
     _Parser = yaml.SafeLoader
 _RESOLVER = yaml.resolver.Resolver()
+# The implicit resolvers of a plain scalar by its first character (what Resolver.resolve
+# tries; the default resolver has no wildcard and no path resolvers, so this is all of it).
+_IMPLICIT: dict[str, tuple[tuple[str, re.Pattern[str]], ...]] = {
+    first: tuple(resolvers)
+    for first, resolvers in yaml.resolver.Resolver.yaml_implicit_resolvers.items()
+}
+assert None not in _IMPLICIT and not yaml.resolver.Resolver.yaml_path_resolvers
+
+
+@contextlib.contextmanager
+def paused_gc() -> Iterator[None]:
+    """Pause the cyclic garbage collector while a large node tree is built or walked.
+
+    The nodes stay alive until the walk ends, so a collection cannot free them, yet every
+    full collection rescans them all: on a 4 MB file that took two thirds of the time.
+    Nested uses are fine; the collector runs again only if it ran before.
+    """
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if collecting:
+            gc.enable()
 
 
 def _escape_char(char: str) -> str:
@@ -135,6 +164,14 @@ def compose_yaml(data: bytes | str, *, source: str, limits: YamlLimits = DEFAULT
     try:
         return _Composer(text, source, limits).compose()
     except yaml.MarkedYAMLError as error:
+        if "maximum nesting depth" in str(error.problem) and limits.max_depth < _LIBYAML_DEPTH:
+            # libyaml stops at 1,000 open levels, before it gives the events our limit would
+            # stop at; PyYAML's scanner, quadratic in open levels, would take a second or
+            # more for the wording, so the limit is reported where libyaml stopped
+            mark = error.problem_mark
+            raise ConfigError(f"nested deeper than {limits.max_depth} lists and mappings",
+                              path=source, line=mark.line + 1 if mark else None,
+                              column=mark.column + 1 if mark else None) from None
         error = _familiar(text, error, source, limits)
         mark = error.problem_mark or error.context_mark
         problem = escape_controls(str(error.problem or error.context or "invalid YAML"))
@@ -151,6 +188,10 @@ def compose_yaml(data: bytes | str, *, source: str, limits: YamlLimits = DEFAULT
 
 #: Syntax errors this far into a file are re-parsed with PyYAML for its wording.
 _REPARSE_CHARS = 200_000
+#: ... up to the end of the error's line, or this many characters past the error.
+_REPARSE_PAST_MARK = 2_000
+#: The nesting at which libyaml itself gives up (its YAML_MAX_NESTING_LEVEL).
+_LIBYAML_DEPTH = 1_000
 
 
 def _familiar(text: str, error: yaml.MarkedYAMLError, source: str,
@@ -158,19 +199,23 @@ def _familiar(text: str, error: yaml.MarkedYAMLError, source: str,
     """PyYAML's own error for ``text`` if libyaml found ``error`` (the messages users know).
 
     libyaml words its syntax errors differently; composing again with the pure-Python
-    parser, up to the end of the error's line, gives the familiar message and mark. That
-    composition checks every limit too (a limit it breaks first is raised instead).
+    parser, up to the end of the error's line (or 2,000 characters past the error), gives
+    the familiar message and mark. That composition checks every limit too (a limit it
+    breaks first is raised instead).
     """
     mark = error.problem_mark or error.context_mark
     if _Parser is yaml.SafeLoader or mark is None or mark.index > _REPARSE_CHARS:
         return error
-    end = text.find("\n", mark.index)
-    cut = text if end < 0 else text[:end + 1]
+    end = text.find("\n", mark.index, mark.index + _REPARSE_PAST_MARK)
+    if end < 0:  # the last line, or a long one (500,000 '[' took PyYAML 0.6 s)
+        end = min(len(text), mark.index + _REPARSE_PAST_MARK) - 1
+    cut = text[:end + 1]
+    whole = len(cut) == len(text)
     try:
         _Composer(cut, source, limits, parser=yaml.SafeLoader).compose()
     except yaml.MarkedYAMLError as familiar:
         found = familiar.problem_mark or familiar.context_mark
-        if found is not None and (found.index < len(cut) or cut is text):
+        if found is not None and (found.index < len(cut) or whole):
             return familiar
     return error
 
@@ -178,13 +223,29 @@ def _familiar(text: str, error: yaml.MarkedYAMLError, source: str,
 class _Frame:
     """An open list or mapping while composing: its node, expanded size and height."""
 
-    __slots__ = ("anchor", "height", "node", "size")
+    __slots__ = ("anchor", "height", "items", "key", "mapping", "node", "size")
 
     def __init__(self, node: Node, anchor: str | None) -> None:
         self.node = node
+        self.items: list = node.value
+        self.mapping = isinstance(node, MappingNode)
+        self.key: Node | None = None  # a mapping's key waiting for its value
         self.anchor = anchor
         self.size = 1
         self.height = 1
+
+    def add(self, node: Node, size: int, height: int) -> None:
+        """Append ``node`` (a list item, a mapping's key or its value)."""
+        self.size += size
+        if height >= self.height:
+            self.height = height + 1
+        if not self.mapping:
+            self.items.append(node)
+        elif self.key is None:
+            self.key = node
+        else:
+            self.items.append((self.key, node))
+            self.key = None
 
 
 class _Composer:
@@ -208,27 +269,74 @@ class _Composer:
 
     def compose(self) -> Node | None:
         parser = self.parser(self.text)
-        # The nodes all stay alive: the cyclic GC would rescan them again and again (it
-        # took two thirds of the time on a 4 MB file) and cannot free any of them.
-        collecting = gc.isenabled()
-        gc.disable()
         try:
-            return self._compose(parser)
+            with paused_gc():
+                return self._compose(parser)
         finally:
             parser.dispose()
-            if collecting:
-                gc.enable()
 
     def _compose(self, parser: yaml.SafeLoader) -> Node | None:
+        # One loop over some 70,000 events per megabyte: scalars, the most of them, are
+        # handled inline (each method call here cost a tenth of the time of a 4 MB file).
         stack: list[_Frame] = []
         root: Node | None = None
         documents = 0
         first_start: yaml.Mark | None = None
+        get_event = parser.get_event
+        control = CONTROL_CHARACTERS.search
+        long_int = self.limits.max_int_digits // 2
         while True:
-            event = parser.get_event()
-            if isinstance(event, StreamEndEvent):
+            event = get_event()
+            kind = type(event)
+            if kind is ScalarEvent:
+                value = event.value
+                if event.anchor is not None:
+                    self._anchor(event)
+                if control(value) is not None:
+                    raise self.fail(event.start_mark, "control character "
+                                    f"{escape_controls(control(value).group())} is not allowed "
+                                    "in a value")
+                tag = event.tag
+                if tag is None or tag == "!":
+                    tag = _STR_TAG
+                    if event.implicit[0]:  # plain: PyYAML's implicit resolvers, in order
+                        for implicit_tag, regexp in _IMPLICIT.get(value[:1], ()):
+                            if regexp.match(value):
+                                tag = implicit_tag
+                                break
+                elif tag not in _CORE_TAGS:
+                    self._tag(event, ScalarNode, value)  # raises
+                if tag == _INT_TAG and len(value) > long_int:
+                    self._check_int(event, value)
+                node: Node = ScalarNode(tag, value, event.start_mark, event.end_mark,
+                                        style=event.style or None)
+                if event.anchor is not None:
+                    self.anchors[event.anchor] = (node, 1, 1)
+                if stack:
+                    stack[-1].add(node, 1, 1)
+                else:
+                    root = node
+            elif kind is SequenceEndEvent or kind is MappingEndEvent:
+                done = stack.pop()
+                done.node.end_mark = event.end_mark
+                if done.anchor is not None:
+                    self.anchors[done.anchor] = (done.node, done.size, done.height)
+                if stack:
+                    stack[-1].add(done.node, done.size, done.height)
+            elif kind is SequenceStartEvent or kind is MappingStartEvent:
+                frame = self._start(event, len(stack))
+                if not stack:
+                    root = frame.node
+                stack.append(frame)
+            elif kind is AliasEvent:
+                node, size, height = self._alias(event, stack)
+                if stack:
+                    stack[-1].add(node, size, height)
+                else:
+                    root = node
+            elif kind is StreamEndEvent:
                 return root
-            if isinstance(event, DocumentStartEvent):
+            elif kind is DocumentStartEvent:
                 documents += 1
                 if documents == 1:
                     first_start = event.start_mark
@@ -236,44 +344,7 @@ class _Composer:
                     raise yaml.composer.ComposerError(
                         "expected a single document in the stream", first_start,
                         "but found another document", event.start_mark)
-                continue
-            if isinstance(event, SequenceEndEvent | MappingEndEvent):
-                done = stack.pop()
-                done.node.end_mark = event.end_mark
-                if done.anchor is not None:
-                    self.anchors[done.anchor] = (done.node, done.size, done.height)
-                if stack:
-                    self._add(stack, done.node, done.size, done.height)
-                continue
-            if isinstance(event, AliasEvent):
-                node, size, height = self._alias(event, stack)
-            elif isinstance(event, ScalarEvent):
-                node, size, height = self._scalar(event), 1, 1
-            elif isinstance(event, CollectionStartEvent):
-                frame = self._start(event, len(stack))
-                if not stack:
-                    root = frame.node
-                stack.append(frame)
-                continue
-            else:  # DocumentEnd, StreamStart
-                continue
-            if stack:
-                self._add(stack, node, size, height)
-            else:
-                root = node
-
-    def _add(self, stack: list[_Frame], node: Node, size: int, height: int) -> None:
-        parent = stack[-1]
-        parent.size += size
-        parent.height = max(parent.height, height + 1)
-        if isinstance(parent.node, SequenceNode):
-            parent.node.value.append(node)
-        else:
-            pairs = parent.node.value
-            if pairs and pairs[-1][1] is None:
-                pairs[-1] = (pairs[-1][0], node)
-            else:
-                pairs.append((node, None))
+            # DocumentEnd, StreamStart: nothing to do
 
     def _tag(self, event: ScalarEvent | CollectionStartEvent, kind: type[Node],
              value: str | None) -> str:
@@ -293,23 +364,11 @@ class _Composer:
             raise self.fail(event.start_mark, f"duplicate anchor &{escape_controls(anchor)} "
                             f"(first on line {first})")
 
-    def _scalar(self, event: ScalarEvent) -> ScalarNode:
-        self._anchor(event)
-        value = event.value
-        bad = CONTROL_CHARACTERS.search(value)
-        if bad is not None:
-            raise self.fail(event.start_mark, f"control character "
-                            f"{escape_controls(bad.group())} is not allowed in a value")
-        tag = self._tag(event, ScalarNode, value)
-        if tag == _INT_TAG and len(value) > self.limits.max_int_digits // 2:
-            digits = _int_digits(value)
-            if digits > self.limits.max_int_digits:
-                raise self.fail(event.start_mark, f"integer of about {digits:,} digits; at "
-                                f"most {self.limits.max_int_digits:,} are allowed")
-        node = ScalarNode(tag, value, event.start_mark, event.end_mark, style=event.style or None)
-        if event.anchor is not None:
-            self.anchors[event.anchor] = (node, 1, 1)
-        return node
+    def _check_int(self, event: ScalarEvent, value: str) -> None:
+        digits = _int_digits(value)
+        if digits > self.limits.max_int_digits:
+            raise self.fail(event.start_mark, f"integer of about {digits:,} digits; at "
+                            f"most {self.limits.max_int_digits:,} are allowed")
 
     def _start(self, event: CollectionStartEvent, depth: int) -> _Frame:
         if depth + 1 > self.limits.max_depth:

@@ -44,6 +44,78 @@ def test_same_nodes_as_pyyaml() -> None:
         [(k.start_mark.line, k.start_mark.column) for k, _ in theirs.value]
 
 
+#: Plain scalars that PyYAML resolves to every implicit tag, and near misses.
+TRICKY_SCALARS = ["1", "-2", "0x1F", "0o17", "017", "1_000", "1:30", "1.5", "-.5", "1e3",
+                  ".inf", "-.Inf", ".nan", "true", "False", "yes", "off", "y", "~", "null",
+                  "", "2026-12-25", "2026-12-25 10:00:00", "=", "<<", "1.2.3", "+", "-",
+                  "step 7", "nan", "infinity", "0b101", "é", "12:60:00"]
+
+
+def _documents() -> st.SearchStrategy[str]:
+    text = st.text(st.characters(exclude_categories=("Cc", "Cs")), max_size=8)
+    scalars = st.one_of(st.sampled_from(TRICKY_SCALARS), st.integers(), st.floats(),
+                        st.booleans(), st.none(), text)
+    data = st.recursive(scalars, lambda inner: st.one_of(
+        st.lists(inner, max_size=4),
+        st.dictionaries(st.sampled_from(TRICKY_SCALARS[:20]) | text, inner,
+                        max_size=4)), max_leaves=25)
+    plain = st.lists(st.sampled_from(TRICKY_SCALARS), min_size=1, max_size=6).map(
+        lambda values: "".join(f"k{i}: {v}\n" for i, v in enumerate(values)))
+    dumped = st.tuples(data, st.sampled_from([None, True, False])).map(
+        lambda pair: yaml.safe_dump(pair[0], default_flow_style=pair[1], allow_unicode=True))
+    return st.one_of(plain, dumped)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_documents())
+def test_same_nodes_as_pyyaml_on_any_document(text: str) -> None:
+    """The composer resolves tags and builds nodes as PyYAML's own composer does."""
+    try:
+        theirs = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        with pytest.raises(ConfigError):
+            compose_yaml(text, source="m")
+        return
+    mine = compose_yaml(text, source="m")
+    assert (mine is None) == (theirs is None)
+    if mine is not None:
+        assert yaml.serialize(mine) == yaml.serialize(theirs)
+        assert mine.end_mark.index == theirs.end_mark.index
+
+
+def test_nesting_beyond_libyaml_is_the_depth_limit_without_a_reparse(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """libyaml gives up at 1,000 open levels; PyYAML's scanner, quadratic in open levels,
+    took seconds to re-parse that for its wording, so the limit is reported at once."""
+    def no_reparse(*args: object) -> None:
+        raise AssertionError("re-parsed with PyYAML")
+
+    monkeypatch.setattr("executive.yamlfile._familiar", no_reparse)
+    assert refused("[" * 500_000 + "]" * 500_000) == \
+        "f.yaml:1:1001: nested deeper than 100 lists and mappings"
+    assert refused("a:\n" + "  [" * 5_000) == \
+        "f.yaml:2:300: nested deeper than 100 lists and mappings"
+
+
+def test_a_long_line_is_reparsed_only_near_the_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The re-parse for PyYAML's wording reads up to 2,000 characters past the error, not
+    the rest of a 1 MB line."""
+    import executive.yamlfile as front_door
+
+    seen: list[int] = []
+    composer = front_door._Composer
+
+    class Recording(composer):  # type: ignore[misc, valid-type]
+        def __init__(self, text: str, *args: object, **kwargs: object) -> None:
+            seen.append(len(text))
+            super().__init__(text, *args, **kwargs)
+
+    monkeypatch.setattr(front_door, "_Composer", Recording)
+    message = refused("a: [1, 2]]" + " x" * 500_000)
+    assert message.startswith("f.yaml:1:10: YAML syntax error")
+    assert seen[0] > 1_000_000 and max(seen[1:]) <= 9 + 2_000 + 1
+
+
 def test_empty_document_is_none() -> None:
     assert compose_yaml(b"# nothing\n", source="f.yaml") is None
 

@@ -42,11 +42,9 @@ from executive.missions.registry import (
     type_text,
 )
 from executive.paths import is_file
-from executive.yamlfile import read_yaml_file
+from executive.yamlfile import paused_gc, read_yaml_file
 
-_ALLOWED_TAGS = {
-    f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null", "seq", "map")
-}
+_STR_TAG = "tag:yaml.org,2002:str"
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)$")
 _BB_REF = re.compile(r"^\$blackboard\.([A-Za-z_][A-Za-z0-9_./]*)$")
 _IDENT = re.compile(r"^[a-z_][a-z0-9_]*$")
@@ -83,10 +81,6 @@ def _value_node(node: YamlNode | None, key: str) -> YamlNode | None:
     return None
 
 
-def _tag_text(tag: str) -> str:
-    return "!!" + tag[len("tag:yaml.org,2002:"):] if tag.startswith("tag:yaml.org,2002:") else tag
-
-
 def blackboard_keys() -> frozenset[str]:
     """The documented blackboard keys a ``$blackboard.KEY`` reference may name."""
     from executive.missions.behaviour import BLACKBOARD_KEYS
@@ -113,6 +107,9 @@ class _FileLoader:
                                            column=node.start_mark.column + 1))
 
     def scalar(self, node: YamlNode) -> Any:
+        """A scalar node's value (a string as it is; others through the safe constructor)."""
+        if node.tag == _STR_TAG:
+            return node.value  # what the constructor returns, at a tenth of the cost
         return self._constructor.construct_object(node, deep=True)
 
     def plain(self, node: YamlNode) -> Any:
@@ -141,27 +138,15 @@ class _FileLoader:
             out[key] = (key_node, value_node)
         return out
 
-    def check_tags(self, path: str, node: YamlNode) -> bool:
-        ok = True
-        stack = [node]
-        while stack:
-            current = stack.pop()
-            if current.tag not in _ALLOWED_TAGS:
-                self.err(path, current, f"tag {_tag_text(current.tag)!r} is not allowed in a "
-                         "mission file (no tags, no code)")
-                ok = False
-                continue
-            if isinstance(current, SequenceNode):
-                stack.extend(current.value)
-            elif isinstance(current, MappingNode):
-                for k, v in current.value:
-                    stack.extend((k, v))
-        return ok
-
     # ------------------------------------------------------------------ files
 
     def load(self, path: Path, stack: tuple[Path, ...] = (), shown: str | None = None
              ) -> Mission | None:
+        """The mission in ``path`` (``None`` after errors), its includes loaded too."""
+        with paused_gc():
+            return self._load(path, stack, shown)
+
+    def _load(self, path: Path, stack: tuple[Path, ...], shown: str | None) -> Mission | None:
         shown = shown or str(path)
         try:
             root = read_yaml_file(path, shown=shown)
@@ -175,8 +160,6 @@ class _FileLoader:
         if root is None:
             self.errors.append(ConfigError("mission file is empty", path=shown, line=1,
                                            column=1))
-            return None
-        if not self.check_tags(shown, root):
             return None
         if not isinstance(root, MappingNode):
             self.err(shown, root, "a mission file must be a mapping with name, parameters "

@@ -137,9 +137,8 @@ def _load(path: Path, registry: BehaviourRegistry, errors: list[ConfigError]) ->
     except ConfigError as exc:
         errors.append(exc)
         return None
-    if root is None or not loader.check_tags(shown, root):
-        if root is None:
-            errors.append(ConfigError("schedule file is empty", path=shown, line=1, column=1))
+    if root is None:  # tags were refused when composing (executive.yamlfile)
+        errors.append(ConfigError("schedule file is empty", path=shown, line=1, column=1))
         return None
     top = loader.mapping(shown, root, "a schedule file")
     for key, (k_node, _) in top.items():
