@@ -37,6 +37,7 @@ raises the :class:`~executive.errors.SensorError` out of :meth:`RobotProcess.cyc
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -78,20 +79,33 @@ class _OrderRun:
     """An order being run: its nodes, edges, action states, progress and mission run."""
 
     order: vda5050.Order
-    edges: list[tuple[str, int]]
     states: dict[str, list[str]]  # action id -> [type, status]
     run: MissionRun | None = None
     mission: str | None = None  # the runMission action id
     pick: str | None = None
     drop: str | None = None
     node: int = -1  # index of the last node passed
+    mission_end: int = -1  # index of the node the mission under way ends at
     done: bool = False
     results: dict[str, str] = field(default_factory=dict)  # action id -> resultDescription
 
-    def action_of(self, action_type: str) -> vda5050.OrderAction | None:
-        for node in self.order.nodes:
+    @property
+    def base_end(self) -> int:
+        """Index of the decision point (the last released node)."""
+        return self.order.base_end
+
+    @property
+    def horizon(self) -> bool:
+        """The order has unreleased nodes: the robot waits at the decision point."""
+        return self.base_end < len(self.order.nodes) - 1
+
+    def action_of(self, action_type: str, *, pending: bool = False
+                  ) -> vda5050.OrderAction | None:
+        """The first action of ``action_type`` on the base (``pending``: not yet final)."""
+        for node in self.order.nodes[:self.base_end + 1]:
             for action in node.actions:
-                if action.action_type == action_type:
+                if action.action_type == action_type and not (
+                        pending and self.states[action.action_id][1] in FINAL):
                     return action
         return None
 
@@ -102,8 +116,9 @@ class _OrderRun:
         return len(self.order.nodes) - 1
 
     def pass_node(self, index: int) -> None:
-        """Count nodes up to ``index`` passed; their plain actions are then FINISHED."""
-        index = min(index, len(self.order.nodes) - 1)
+        """Count nodes up to ``index`` passed (never past the base); their plain actions
+        are then FINISHED."""
+        index = min(index, self.base_end)
         while self.node < index:
             self.node += 1
             for action in self.order.nodes[self.node].actions:
@@ -121,9 +136,15 @@ class _OrderRun:
         self.done = True
 
 
-def _edges(payload: dict[str, Any]) -> list[tuple[str, int]]:
-    return sorted(((e["edgeId"], e["sequenceId"]) for e in payload.get("edges", [])),
-                  key=lambda e: e[1])
+def _stitched(current: vda5050.Order, update: vda5050.Order) -> vda5050.Order:
+    """``current`` continued by ``update`` at the decision point (VDA 5050 2.1, 6.6.2): the
+    base so far, the stitching node as first sent, then the update's nodes and edges; the
+    old horizon is dropped."""
+    end = current.base_end
+    stitch = current.nodes[end]
+    edges = tuple(e for e in current.edges if e.sequence_id < stitch.sequence_id)
+    return dataclasses.replace(update, nodes=current.nodes[:end + 1] + update.nodes[1:],
+                               edges=edges + update.edges)
 
 
 # --------------------------------------------------------------------------- the robot
@@ -171,6 +192,8 @@ class RobotProcess:
         self._close = close
         self.paused = False
         self.errors: list[dict[str, Any]] = []
+        #: Why the last order (or update) was not taken; kept until one is (6.6.4).
+        self._order_errors: list[dict[str, Any]] = []
         self.run: _OrderRun | None = None
         self._instant_states: list[dict[str, Any]] = []
         self._inbox: deque[tuple[str, Any, Any]] = deque()
@@ -226,15 +249,13 @@ class RobotProcess:
     def _on_order(self, topic: str, payload: dict[str, Any]) -> None:
         try:
             order = vda5050.parse_order(payload)
-            edges = _edges(payload)
         except vda5050.MessageError as error:
             log.warning("message_dropped", layer="fleet", topic=topic, reason=str(error))
-            return
-        if not order.nodes:
-            log.warning("message_dropped", layer="fleet", topic=topic, reason="nodes: empty order")
+            with self._lock:  # reported in state until an order is accepted (6.6.4)
+                self._inbox.append(("rejected", error, None))
             return
         with self._lock:
-            self._inbox.append(("order", order, edges))
+            self._inbox.append(("order", order, None))
 
     def _on_instant(self, topic: str, payload: dict[str, Any]) -> None:
         try:
@@ -251,17 +272,41 @@ class RobotProcess:
         with self._lock:
             items = list(self._inbox)
             self._inbox.clear()
-        for kind, value, extra in items:
+        for kind, value, _extra in items:
             if kind == "order":
-                self._accept(value, extra)
+                self._accept(value)
+            elif kind == "rejected":
+                self._reject(value.error_type, str(value), value.references)
             else:
                 for action in value:
                     self._instant(action)
 
-    def _accept(self, order: vda5050.Order, edges: list[tuple[str, int]]) -> None:
+    def _reject(self, error_type: str, why: str, references: Any = ()) -> None:
+        """Report an order that was not taken (VDA 5050 2.1, 6.6.4) until one is."""
+        self._order_errors = [{"errorType": error_type, "errorLevel": "WARNING",
+                               "errorDescription": why[:200],
+                               "errorReferences": [{"referenceKey": k, "referenceValue": v}
+                                                   for k, v in references]}]
+        log.info("order_rejected", layer="fleet", robot=self.serial, error=error_type,
+                 reason=why[:200])
+
+    def _accept(self, order: vda5050.Order) -> None:
+        """Take a new order or an update of the current one (VDA 5050 2.1, figure 8)."""
+        run = self.run
+        refs = [("orderId", order.order_id), ("orderUpdateId", str(order.order_update_id))]
+        if run is not None and run.order.order_id == order.order_id:
+            current = run.order.order_update_id
+            if order.order_update_id < current:
+                self._reject("orderUpdateError", f"orderUpdateId {order.order_update_id} is "
+                             f"lower than the current {current}", refs)
+            elif order.order_update_id == current:
+                log.info("order_repeated", layer="fleet", robot=self.serial,
+                         order=order.order_id)
+            else:
+                self._update(run, order, refs)
+            return
         key = (order.order_id, order.order_update_id)
-        if key in self._seen_orders or (self.run is not None
-                                        and self.run.order.order_id == order.order_id):
+        if key in self._seen_orders:
             log.info("order_repeated", layer="fleet", robot=self.serial, order=order.order_id)
             return
         self._seen_orders.add(key)
@@ -269,17 +314,57 @@ class RobotProcess:
             self._abandon("replaced by a new order")
         states = {a.action_id: [a.action_type, "WAITING"]
                   for n in order.nodes for a in n.actions}
-        run = _OrderRun(order, edges, states)
+        run = _OrderRun(order, states)
         self.run = run
         self.errors = []
+        self._order_errors = []
+        self._start_mission(run)
+        log.info("order_accepted", layer="fleet", robot=self.serial, order=order.order_id,
+                 nodes=len(order.nodes), base=run.base_end + 1,
+                 mission=run.run.mission if run.run else None,
+                 coded=len(self.devices.codes) if self.devices is not None else 0)
+
+    def _update(self, run: _OrderRun, update: vda5050.Order, refs: Any) -> None:
+        """Stitch ``update`` onto ``run`` at its decision point, or reject it."""
+        stitch = run.order.nodes[run.base_end]
+        first = update.nodes[0]
+        if (first.node_id, first.sequence_id) != (stitch.node_id, stitch.sequence_id):
+            self._reject("orderUpdateError", f"the update starts at {first.node_id!r} "
+                         f"(sequenceId {first.sequence_id}), not at the decision point "
+                         f"{stitch.node_id!r} (sequenceId {stitch.sequence_id})", refs)
+            return
+        horizon = {a.action_id for n in run.order.nodes[run.base_end + 1:] for a in n.actions}
+        for aid in horizon:
+            run.states.pop(aid, None)
+        run.order = _stitched(run.order, update)
+        for node in update.nodes[1:]:
+            for action in node.actions:
+                run.states.setdefault(action.action_id, [action.action_type, "WAITING"])
+        self._order_errors = []
+        log.info("order_updated", layer="fleet", robot=self.serial, order=update.order_id,
+                 update=update.order_update_id, nodes=len(run.order.nodes),
+                 base=run.base_end + 1)
+        if run.mission is not None:
+            return  # a runMission order: the mission goes on as it was sent
+        following = run.run is not None and run.run.mission == GO_TO_MISSION
+        if self.agent.busy and not following:
+            return  # a pick, drop or charge under way: it goes on; the new base after it
+        run.done = False
+        self._start_mission(run)
+
+    def _start_mission(self, run: _OrderRun) -> None:
+        """Start the mission of ``run``'s base (see :meth:`_mission_run`)."""
         try:
             mission_run, codes = self._mission_run(run)
         except (PlanningError, vda5050.MessageError) as error:
             self._fail(f"order not runnable: {error}")
             return
         run.run = mission_run
+        run.mission_end = run.base_end
+        if run.mission is None and (run.drop or run.pick):
+            run.mission_end = run.node_of(run.drop or run.pick or "")
         if self.devices is not None:
-            self.devices.codes = OrderCodes(order, codes=codes)
+            self.devices.codes = OrderCodes(run.order, codes=codes)
         self.agent.start(mission_run, self.clock.now_s())
         for aid in (run.mission, run.pick or run.drop):
             if aid is not None:
@@ -287,23 +372,22 @@ class RobotProcess:
         if run.mission is not None:
             run.pass_node(run.node_of(run.mission))
         self._handle(self.agent.drain())
-        log.info("order_accepted", layer="fleet", robot=self.serial, order=order.order_id,
-                 nodes=len(order.nodes), mission=mission_run.mission, run=mission_run.run_id,
-                 coded=len(self.devices.codes) if self.devices is not None else 0)
 
     def _mission_run(self, run: _OrderRun) -> tuple[MissionRun, tuple[Any, ...]]:
         """The mission run an order asks for: its ``runMission`` action, or the
         order-following mission of a plain order (see the module docstring)."""
         action = run.action_of(vdamission.RUN_MISSION)
         order_id = run.order.order_id
+        if run.order.order_update_id:  # each update's mission is a run of its own
+            order_id = f"{order_id}.{run.order.order_update_id}"
         if action is not None:
             parsed = vdamission.parse_run_action(action)
             run.mission = action.action_id
             return (MissionRun(run_id=parsed.run, mission=parsed.mission,
                                parameters=parsed.parameters, job=parsed.job,
                                digest=parsed.digest), parsed.codes)
-        pick, drop = run.action_of("pick"), run.action_of("drop")
-        charge = run.action_of("startCharging")
+        pick, drop = run.action_of("pick", pending=True), run.action_of("drop", pending=True)
+        charge = run.action_of("startCharging", pending=True)
         run.pick = pick.action_id if pick else None
         run.drop = drop.action_id if drop else None
         job = None
@@ -311,26 +395,33 @@ class RobotProcess:
             if a is not None and isinstance(a.parameters.get("job"), str):
                 job = a.parameters["job"]
         if drop is not None:
-            delivery = self._place(drop)
-            pickup = self._place(pick) if pick is not None else delivery
+            delivery = self._place(run, drop)
+            pickup = self._place(run, pick) if pick is not None else delivery
             return MissionRun(order_id, DELIVERY_MISSION, {"pickup": pickup,
                                                            "delivery": delivery},
-                              job=job or order_id), ()
+                              job=job or run.order.order_id), ()
         if pick is not None:
             raise PlanningError(f"action {pick.action_id}: a pick without a drop")
         if charge is not None:
             run.drop = charge.action_id
             return MissionRun(order_id, RECHARGE_MISSION, {"min_fraction": 1.0}), ()
-        last = run.order.nodes[-1]
+        last = run.order.nodes[run.base_end]  # the decision point: never into the horizon
         name = _nearest_room(self.building, last.x_m, last.y_m, last.floor)
         if name is None:
-            raise PlanningError("no room near the order's last node")
+            raise PlanningError("no room near the order's decision point")
         return MissionRun(order_id, GO_TO_MISSION, {"place": name}), ()
 
-    def _place(self, action: vda5050.OrderAction) -> str:
+    def _place(self, run: _OrderRun, action: vda5050.OrderAction) -> str:
+        """Where ``action`` happens: Ariadne's ``place`` parameter, else (a standard
+        ``pick`` / ``drop`` with only ``loadType`` and the like) the room nearest its node."""
         name = action.parameters.get("place")
+        if name is None:
+            node = run.order.nodes[run.node_of(action.action_id)]
+            name = _nearest_room(self.building, node.x_m, node.y_m, node.floor)
+            if name is None:
+                raise PlanningError(f"action {action.action_id}: no room near its node")
         if not isinstance(name, str):
-            raise PlanningError(f"action {action.action_id}: no place parameter")
+            raise PlanningError(f"action {action.action_id}: the place must be a string")
         self.building.find_place(name)  # PlanningError when unknown
         return name
 
@@ -444,6 +535,7 @@ class RobotProcess:
                 tuple(e[1] for e in run.states.values()) if run else (), run.node if run else -1,
                 state.payload, state.payload_count, state.lost, self.paused,
                 self.agent.body.charging, len(self.errors), self._seq, len(self._incidents),
+                len(self._order_errors), run.order.order_update_id if run else 0,
                 len(self._instant_states), self.agent.alive)
 
     def _hardware_failed(self, error: SensorError) -> None:
@@ -504,13 +596,22 @@ class RobotProcess:
                                 "errorDescription": str(event.reason)}]
             return
         if event.kind == "run_finished":
+            if run.run is not None and event.run != run.run.run_id:
+                return  # a run replaced by the mission of an order update
             status = event.data.get("status")
             reason = str(event.data.get("reason") or "mission failed")
             if status == "success":
                 for aid in (run.pick, run.drop, run.mission):
                     if aid is not None and run.states[aid][1] not in FINAL:
                         run.states[aid][1] = "FINISHED"
-                run.pass_node(len(run.order.nodes) - 1)
+                run.pass_node(run.mission_end)
+                if run.mission_end < run.base_end:  # the base grew while it ran
+                    self._start_mission(run)
+                    return
+                if run.horizon:  # at the decision point: wait for the base to grow
+                    log.info("order_base_done", layer="fleet", robot=self.serial,
+                             order=run.order.order_id)
+                    return
                 run.done = True
                 log.info("order_finished", layer="fleet", robot=self.serial,
                          order=run.order.order_id)
@@ -533,15 +634,17 @@ class RobotProcess:
             return
         state = self.agent.state
         pose = state.pose
-        stop = len(run.order.nodes) - 1
+        stop = run.base_end  # never into the horizon
         for aid in (run.pick, run.drop):  # never past a pick or drop not yet done
             if aid is not None and run.states[aid][1] not in FINAL:
                 stop = min(stop, run.node_of(aid))
                 break
         for i in range(stop, run.node, -1):
             node = run.order.nodes[i]
+            reach = (node.allowed_deviation_xy_m if node.allowed_deviation_xy_m is not None
+                     else NODE_REACHED_M)
             if (node.floor in (None, pose.floor)
-                    and math.hypot(node.x_m - pose.x_m, node.y_m - pose.y_m) < NODE_REACHED_M):
+                    and math.hypot(node.x_m - pose.x_m, node.y_m - pose.y_m) <= reach):
                 run.pass_node(i)
                 break
 
@@ -564,8 +667,9 @@ class RobotProcess:
                 last_id, last_seq = last.node_id, last.sequence_id
             if not run.done:
                 node_states = vda5050.node_states(run.order.nodes[run.node + 1:])
-                edge_states = [{"edgeId": e, "sequenceId": s, "released": True}
-                               for e, s in run.edges if s > last_seq]
+                edge_states = [{"edgeId": e.edge_id, "sequenceId": e.sequence_id,
+                                "released": e.released}
+                               for e in run.order.edges if e.sequence_id > last_seq]
             actions = vda5050.action_states(run.states)
             for entry in actions:
                 if entry["actionId"] in run.results:
@@ -591,7 +695,7 @@ class RobotProcess:
             battery_charge=max(0.0, min(100.0, 100.0 * float(body.battery))),
             charging=bool(body.charging), node_states=node_states, edge_states=edge_states,
             action_states=actions + list(self._instant_states),
-            errors=list(self.errors) + [e for _, e in self._incidents],
+            errors=self._order_errors + self.errors + [e for _, e in self._incidents],
             velocity_mps=0.0, position_initialized=not state.lost, loads=loads,
             information=information)
 
@@ -630,7 +734,10 @@ def _nearest_room(building: Building, x_m: float, y_m: float, floor: int | None
             continue
         if floor is not None and place.floor != floor:
             continue
-        x, y = building.corridor(place.corridor).to_global(place.along_m, 0.0)
+        corridor = building.corridor(place.corridor)
+        # at its door: of two rooms facing each other, the one on the node's side
+        lateral = {"L": 1.0, "R": -1.0}.get(place.side or "", 0.0) * corridor.width_m / 2
+        x, y = corridor.to_global(place.along_m, lateral)
         d = math.hypot(x - x_m, y - y_m)
         if d < best_d:
             best, best_d = designator, d

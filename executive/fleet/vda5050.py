@@ -55,7 +55,18 @@ CODED_ACTIONS = frozenset({"openDoor", "callElevator", "selectFloor"})
 
 
 class MessageError(AriadneError):
-    """A VDA 5050 message (or topic) that is malformed or breaks the schema."""
+    """A VDA 5050 message (or topic) that is malformed or breaks the schema.
+
+    ``error_type`` is the error a robot reports for such an order in ``state.errors``
+    (VDA 5050 2.1, 6.6.4): ``validationError`` for a malformed order, ``orderError`` for
+    a valid one it cannot run; ``references`` are the error references (key, value).
+    """
+
+    def __init__(self, message: str, *, error_type: str = "validationError",
+                 references: Sequence[tuple[str, str]] = ()) -> None:
+        super().__init__(message)
+        self.error_type = error_type
+        self.references = tuple(references)
 
 
 # --------------------------------------------------------------------------- topics
@@ -339,8 +350,8 @@ class RobotStateReport:
 
 
 def node_states(nodes: Iterable[OrderNode]) -> list[dict[str, Any]]:
-    """The ``nodeStates`` entries of ``nodes`` (the order's nodes still ahead; all released)."""
-    return [{"nodeId": n.node_id, "sequenceId": n.sequence_id, "released": True}
+    """The ``nodeStates`` entries of ``nodes`` (the order's nodes still ahead)."""
+    return [{"nodeId": n.node_id, "sequenceId": n.sequence_id, "released": n.released}
             for n in nodes]
 
 
@@ -762,16 +773,35 @@ class OrderNode:
     y_m: float
     floor: int | None
     actions: tuple[OrderAction, ...]
+    #: Part of the base (the robot may drive to it), else of the horizon (a preview).
+    released: bool = True
+    #: How near the robot must come to count the node traversed (``None``: its own rule).
+    allowed_deviation_xy_m: float | None = None
+
+
+@dataclass(frozen=True)
+class OrderEdge:
+    """One edge of a parsed order."""
+
+    edge_id: str
+    sequence_id: int
+    released: bool = True
 
 
 @dataclass(frozen=True)
 class Order:
-    """A parsed ``order``: nodes in sequence order (edges are implied between them)."""
+    """A parsed ``order``: nodes and edges in sequence order."""
 
     order_id: str
     order_update_id: int
     serial: str
     nodes: tuple[OrderNode, ...]
+    edges: tuple[OrderEdge, ...] = ()
+
+    @property
+    def base_end(self) -> int:
+        """Index of the decision point: the last released node (the base's end)."""
+        return max((i for i, n in enumerate(self.nodes) if n.released), default=-1)
 
 
 def _order_action(raw: Mapping[str, Any]) -> OrderAction:
@@ -785,18 +815,56 @@ def _order_action(raw: Mapping[str, Any]) -> OrderAction:
 
 
 def parse_order(message: Mapping[str, Any]) -> Order:
-    """Validate and parse an ``order``; codes become :class:`Secret` s."""
+    """Validate and parse an ``order``; codes become :class:`Secret` s.
+
+    Beyond the schema, the rules of VDA 5050 2.1, 6.6.1 (a ``validationError``): at least
+    one node, one edge fewer than nodes, the first node released, an edge released only
+    between released nodes, and nothing released after the first node or edge that is
+    not. A node without ``nodePosition`` is valid but not runnable by Ariadne's robots
+    (an ``orderError`` naming the node).
+    """
     validate("order", message)
+    order_ref = [("orderId", str(message["orderId"]))]
+    raw_nodes = sorted(message["nodes"], key=lambda n: n["sequenceId"])
+    raw_edges = sorted(message["edges"], key=lambda e: e["sequenceId"])
+    if not raw_nodes:
+        raise MessageError("nodes: an order needs at least one node", references=order_ref)
+    if len(raw_edges) != len(raw_nodes) - 1:
+        raise MessageError(f"edges: {len(raw_edges)} edges for {len(raw_nodes)} nodes (one "
+                           "fewer than nodes)", references=order_ref)
+    if not raw_nodes[0]["released"]:
+        raise MessageError("nodes[0].released: the first node must be released",
+                           references=order_ref)
+    released = {n["nodeId"] for n in raw_nodes if n["released"]}
+    horizon = False
+    for item in sorted(raw_nodes + raw_edges, key=lambda x: x["sequenceId"]):
+        key = "nodeId" if "nodeId" in item else "edgeId"
+        if item["released"] and horizon:
+            raise MessageError(f"{key} {item[key]!r} is released after the horizon began",
+                               references=[*order_ref, (key, str(item[key]))])
+        horizon = horizon or not item["released"]
+        if (key == "edgeId" and item["released"]
+                and not {item["startNodeId"], item["endNodeId"]} <= released):
+            raise MessageError(f"edge {item['edgeId']!r} is released between unreleased "
+                               "nodes", references=[*order_ref, ("edgeId", str(item["edgeId"]))])
     nodes = []
-    for raw in sorted(message["nodes"], key=lambda n: n["sequenceId"]):
+    for raw in raw_nodes:
         pos = raw.get("nodePosition")
         if pos is None:
-            raise MessageError("nodes[].nodePosition: required by Ariadne's robots")
+            raise MessageError(f"node {raw['nodeId']!r} has no nodePosition, which "
+                               "Ariadne's robots need", error_type="orderError",
+                               references=[*order_ref, ("nodeId", str(raw["nodeId"]))])
+        deviation = pos.get("allowedDeviationXY")
         nodes.append(OrderNode(raw["nodeId"], raw["sequenceId"], float(pos["x"]),
                                float(pos["y"]), floor_of_map(pos["mapId"]),
-                               tuple(_order_action(a) for a in raw["actions"])))
+                               tuple(_order_action(a) for a in raw["actions"]),
+                               released=bool(raw["released"]),
+                               allowed_deviation_xy_m=float(deviation)
+                               if deviation is not None else None))
+    edges = tuple(OrderEdge(e["edgeId"], e["sequenceId"], bool(e["released"]))
+                  for e in raw_edges)
     return Order(message["orderId"], message["orderUpdateId"], message["serialNumber"],
-                 tuple(nodes))
+                 tuple(nodes), edges)
 
 
 def parse_instant_actions(message: Mapping[str, Any]) -> list[tuple[str, str]]:

@@ -8,6 +8,7 @@ accepts is validated against the official VDA 5050 schemas.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import pytest
@@ -321,3 +322,144 @@ def test_robot_command_needs_a_broker():  # type: ignore[no-untyped-def]
     done = run_ariadne("robot", "--sim", "--serial", "r9", timeout=60)
     assert done.returncode == 2
     assert "--broker" in done.stderr and "Traceback" not in done.stderr
+
+
+# ----------------------------------------------------------------- orders as the standard says
+
+
+def _door_xy(rig: Rig, room: str) -> tuple[float, float]:
+    """A point at ``room``'s door, by the wall of its side of the corridor."""
+    place = rig.server.building.find_place(room)
+    corridor = rig.server.building.corridor(place.corridor)
+    side = 1.0 if place.side == "L" else -1.0
+    return corridor.to_global(place.along_m, side * (corridor.width_m / 2 - 0.3))
+
+
+def _standard_order(rig: Rig, order_id: str, update_id: int,
+                    nodes: list[tuple[str, int, str, bool]],
+                    edges: list[tuple[str, int, bool]]) -> dict[str, Any]:
+    """An order written from VDA 5050 2.1 alone: ``nodes`` are (nodeId, sequenceId, room,
+    released), ``edges`` (edgeId, sequenceId, released) between consecutive nodes."""
+    raw_nodes = []
+    for node_id, seq, room, released in nodes:
+        x, y = _door_xy(rig, room)
+        raw_nodes.append({"nodeId": node_id, "sequenceId": seq, "released": released,
+                          "nodePosition": {"x": x, "y": y, "mapId": "level0"},
+                          "actions": []})
+    raw_edges = [{"edgeId": edge_id, "sequenceId": seq, "released": released,
+                  "startNodeId": nodes[i][0], "endNodeId": nodes[i + 1][0], "actions": []}
+                 for i, (edge_id, seq, released) in enumerate(edges)]
+    return {"headerId": 7 + update_id, "timestamp": "2026-12-25T10:00:00.00Z",
+            "version": "2.1.0", "manufacturer": "acme-master", "serialNumber": "r1",
+            "orderId": order_id, "orderUpdateId": update_id, "nodes": raw_nodes,
+            "edges": raw_edges}
+
+
+def _errors(state: dict[str, Any], kind: str) -> list[dict[str, Any]]:
+    return [e for e in state["errors"] if e["errorType"] == kind]
+
+
+def test_the_robot_stops_at_the_decision_point_and_drives_on_after_an_update(  # type: ignore[no-untyped-def]
+        rig, vda_schema):
+    """VDA 5050 2.1, 6.6.1-6.6.2: only the base (released nodes and edges) is driven; the
+    horizon is reported unreleased until an order update, stitched at the decision point,
+    releases it."""
+    base = [("n0", 0, "C1-T11", True), ("n1", 2, "C1-T12", True), ("n2", 4, "C1-T13", False)]
+    order = _standard_order(rig, "H.1", 0, base, [("e1", 1, True), ("e3", 3, False)])
+    vda_schema("order", order)
+    rig.hub.publish(rig.robot.topic("order"), order)
+    assert rig.run(lambda: rig.robot.run is not None and rig.robot.run.node == 1
+                   and not rig.robot.agent.busy, 200.0)
+    rig.run(lambda: False, 10.0)  # waits at the decision point
+    state = rig.robot.publish_state()
+    assert state["lastNodeId"] == "n1" and state["lastNodeSequenceId"] == 2
+    assert state["nodeStates"] == [{"nodeId": "n2", "sequenceId": 4, "released": False}]
+    assert state["edgeStates"] == [{"edgeId": "e3", "sequenceId": 3, "released": False}]
+    assert rig.robot.busy and not state["driving"]
+    at, room = rig.sim.world.robots["r1"].pose, _door_xy(rig, "C1-T12")
+    assert math.hypot(at.x_m - room[0], at.y_m - room[1]) < 1.5  # not on to the horizon
+    assert rig.robot.run is not None and rig.robot.run.run is not None
+    assert rig.robot.run.run.parameters == {"place": "C1-T12"}  # not the horizon's room
+    update = _standard_order(rig, "H.1", 1, [("n1", 2, "C1-T12", True),
+                                             ("n2", 4, "C1-T13", True)], [("e3", 3, True)])
+    rig.hub.publish(rig.robot.topic("order"), update)
+    assert rig.run(lambda: rig.robot.run is not None and rig.robot.run.done, 200.0)
+    state = rig.robot.publish_state()
+    assert state["orderUpdateId"] == 1 and state["lastNodeId"] == "n2"
+    assert state["nodeStates"] == [] and state["edgeStates"] == [] and state["errors"] == []
+    assert rig.robot.run.run is not None and rig.robot.run.run.parameters == {"place": "C1-T13"}
+    validate_all(rig.messages, vda_schema)
+
+
+def test_order_updates_follow_the_standards_rules(rig, vda_schema):  # type: ignore[no-untyped-def]
+    """6.6.4.3: a lower orderUpdateId is an orderUpdateError and the order goes on; the same
+    one again is ignored; an update that does not start at the decision point is refused."""
+    base = [("n0", 0, "C1-T11", True), ("n1", 2, "C1-T12", True), ("n2", 4, "C1-T13", False)]
+    rig.hub.publish(rig.robot.topic("order"), _standard_order(
+        rig, "U.1", 3, base, [("e1", 1, True), ("e3", 3, False)]))
+    rig.step()
+    for update_id in (3, 2):
+        rig.hub.publish(rig.robot.topic("order"), _standard_order(
+            rig, "U.1", update_id, base, [("e1", 1, True), ("e3", 3, False)]))
+        rig.step()
+        errors = _errors(rig.robot.publish_state(), "orderUpdateError")
+        assert bool(errors) == (update_id == 2)
+    assert {"referenceKey": "orderUpdateId", "referenceValue": "2"} in errors[0][
+        "errorReferences"]
+    assert errors[0]["errorLevel"] == "WARNING"
+    assert rig.robot.run is not None and rig.robot.run.order.order_update_id == 3
+    wrong = _standard_order(rig, "U.1", 4, [("n0", 0, "C1-T11", True),
+                                            ("n2", 4, "C1-T13", True)], [("e9", 1, True)])
+    rig.hub.publish(rig.robot.topic("order"), wrong)
+    rig.step()
+    errors = _errors(rig.robot.publish_state(), "orderUpdateError")
+    assert errors and "decision point 'n1'" in errors[0]["errorDescription"]
+    assert rig.robot.run.order.order_update_id == 3 and rig.robot.busy
+    validate_all(rig.messages, vda_schema)
+
+
+def test_refused_orders_are_reported_in_state_until_one_is_taken(rig, vda_schema):  # type: ignore[no-untyped-def]
+    """6.6.4.1-2: a malformed order is a validationError, a node without a position (which
+    Ariadne's robots need) an orderError naming the node; each stays in ``state.errors``
+    until an order is accepted."""
+    nodes = [("n0", 0, "C1-T11", True), ("n1", 2, "C1-T12", True)]
+    too_few_edges = _standard_order(rig, "V.1", 0, nodes, [])
+    released_after_horizon = _standard_order(
+        rig, "V.2", 0, [*nodes[:1], ("n1", 2, "C1-T12", False)], [("e1", 1, True)])
+    no_position = _standard_order(rig, "V.3", 0, nodes, [("e1", 1, True)])
+    del no_position["nodes"][1]["nodePosition"]
+    for bad, kind, reference in ((too_few_edges, "validationError", ("orderId", "V.1")),
+                                 (released_after_horizon, "validationError",
+                                  ("edgeId", "e1")),
+                                 (no_position, "orderError", ("nodeId", "n1"))):
+        vda_schema("order", bad)  # valid against the schema: the standard's rules refuse it
+        rig.hub.publish(rig.robot.topic("order"), bad)
+        rig.run(lambda: False, 2.0)
+        errors = _errors(rig.robot.publish_state(), kind)
+        assert errors, kind
+        refs = {(r["referenceKey"], r["referenceValue"]) for r in errors[0]["errorReferences"]}
+        assert reference in refs
+        assert rig.robot.run is None
+    good = _standard_order(rig, "V.4", 0, nodes, [("e1", 1, True)])
+    rig.hub.publish(rig.robot.topic("order"), good)
+    rig.step()
+    state = rig.robot.publish_state()
+    assert state["orderId"] == "V.4" and not _errors(state, "orderError")
+    validate_all(rig.messages, vda_schema)
+
+
+def test_standard_pick_and_drop_need_no_ariadne_parameters(rig):  # type: ignore[no-untyped-def]
+    """A pick and a drop with only the standard's parameters happen at the rooms nearest
+    their nodes."""
+    order = _order(rig, strip_codes=False, order_id="S.1")
+    for node in order["nodes"]:
+        for action in node["actions"]:
+            if action["actionType"] in ("pick", "drop"):
+                action["actionParameters"] = [{"key": "loadType", "value": "mail"}]
+    rig.hub.publish(rig.robot.topic("order"), order)
+    rig.step()
+    run = rig.robot.run
+    assert run is not None and run.run is not None and run.run.mission == "deliver.yaml"
+    assert run.run.parameters == {"pickup": "C1-T11", "delivery": "C1-T16"}  # C1-T11: post
+    assert rig.run(lambda: run.done, 400.0)
+    assert run.states["S.1-drop"][1] == "FINISHED"
