@@ -206,6 +206,8 @@ class RobotProcess:
         self._signature: tuple[Any, ...] | None = None
         self.cycles = 0
         self.reports = 0
+        # buildings carry no version yet: every robot reports version 1 of each level
+        self._maps = vda5050.level_maps(len(self.building.levels), "1")
 
     # ----------------------------------------------------------------- bus
 
@@ -697,7 +699,7 @@ class RobotProcess:
             action_states=actions + list(self._instant_states),
             errors=self._order_errors + self.errors + [e for _, e in self._incidents],
             velocity_mps=0.0, position_initialized=not state.lost, loads=loads,
-            information=information)
+            information=information, maps=self._maps)
 
     def publish_state(self) -> dict[str, Any]:
         """Publish (and return) ``state``; ``visualization`` goes out with it."""

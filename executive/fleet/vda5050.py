@@ -347,6 +347,16 @@ class RobotStateReport:
     #: What is on board: ``loads`` entries (``None``: the robot cannot tell).
     loads: list[dict[str, Any]] | None = None
     information: list[dict[str, Any]] = field(default_factory=list)
+    #: The maps on board (``state.maps``): one per building level, see :func:`level_maps`.
+    maps: list[dict[str, Any]] = field(default_factory=list)
+
+
+def level_maps(levels: int, version: str) -> list[dict[str, Any]]:
+    """``state.maps`` of a robot that knows a building of ``levels`` levels: map
+    ``level<N>`` per level (the ``mapId`` of every position and node), all ENABLED, at
+    ``version`` (the building's own version)."""
+    return [{"mapId": map_id(level), "mapVersion": version,
+             "mapStatus": "ENABLED"} for level in range(levels)]
 
 
 def node_states(nodes: Iterable[OrderNode]) -> list[dict[str, Any]]:
@@ -390,6 +400,8 @@ def build_state(header: HeaderFactory, report: RobotStateReport) -> dict[str, An
         out["loads"] = report.loads
     if report.information:
         out["information"] = report.information
+    if report.maps:
+        out["maps"] = report.maps
     return out
 
 
@@ -625,6 +637,9 @@ SPECS: dict[str, _Object] = {
                                 "fieldViolation": _BOOL}, ("eStop", "fieldViolation")),
         "loads": _Array(_Object({"loadId": _STR, "loadType": _STR, "loadPosition": _STR,
                                  "weight": _Type("number", minimum=0)})),
+        "maps": _Array(_Object({"mapId": _STR, "mapVersion": _STR, "mapDescription": _STR,
+                                "mapStatus": _Enum("ENABLED", "DISABLED")},
+                               ("mapId", "mapVersion", "mapStatus"))),
     }, (*_HEADER_REQUIRED, "orderId", "orderUpdateId", "lastNodeId", "lastNodeSequenceId",
         "nodeStates", "edgeStates", "driving", "actionStates", "batteryState",
         "operatingMode", "errors", "safetyState")),

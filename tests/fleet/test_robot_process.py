@@ -386,6 +386,8 @@ def test_the_robot_stops_at_the_decision_point_and_drives_on_after_an_update(  #
     assert rig.run(lambda: rig.robot.run is not None and rig.robot.run.done, 200.0)
     state = rig.robot.publish_state()
     assert state["orderUpdateId"] == 1 and state["lastNodeId"] == "n2"
+    assert [m["mapId"] for m in state["maps"]] == ["level0", "level1", "level2"]  # 6.7.2
+    assert {m["mapStatus"] for m in state["maps"]} == {"ENABLED"}
     assert state["nodeStates"] == [] and state["edgeStates"] == [] and state["errors"] == []
     assert rig.robot.run.run is not None and rig.robot.run.run.parameters == {"place": "C1-T13"}
     validate_all(rig.messages, vda_schema)
