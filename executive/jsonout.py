@@ -4,16 +4,18 @@ Python's :func:`json.dumps` writes ``NaN``, ``Infinity`` and ``-Infinity`` for n
 floats by default, which no strict JSON parser accepts (``jq``, JavaScript's
 ``JSON.parse``, Go, Rust). Here a non-finite number becomes ``null`` and anything else
 non-finite that slips through raises instead of writing invalid JSON.
+
+numpy is not imported here: a numpy scalar can only exist once numpy is loaded, so the
+numpy checks run only then (``ariadne --help`` must not pay for numpy).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Mapping
 from typing import Any
-
-import numpy as np
 
 
 def finite_or_null(value: Any) -> Any:
@@ -23,10 +25,11 @@ def finite_or_null(value: Any) -> Any:
     """
     if isinstance(value, bool) or value is None or isinstance(value, str | int):
         return value
-    if isinstance(value, float | np.floating):
+    np = sys.modules.get("numpy")  # None while numpy is not loaded: no numpy scalar yet
+    if isinstance(value, float) or (np is not None and isinstance(value, np.floating)):
         number = float(value)
         return number if math.isfinite(number) else None
-    if isinstance(value, np.integer):
+    if np is not None and isinstance(value, np.integer):
         return int(value)
     if isinstance(value, Mapping):
         return {key: finite_or_null(item) for key, item in value.items()}

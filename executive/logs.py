@@ -3,17 +3,17 @@
 Console output is readable (key=value, coloured on a terminal); ``--log-json FILE`` adds JSON
 lines to a file. Every layer logs with a bound ``layer=`` (``"I"`` .. ``"V"``, ``"executive"``)
 and, where there is one, ``robot=``. Never log a whole scan or a door/elevator code.
+
+structlog is imported by :func:`configure_logging`, not with this module: importing it costs
+more than the rest of ``ariadne --help``.
 """
 
 from __future__ import annotations
 
-import logging
 import sys
 from collections.abc import MutableMapping
 from pathlib import Path
 from typing import Any, TextIO
-
-import structlog
 
 from executive.jsonout import strict_json
 
@@ -44,6 +44,10 @@ def configure_logging(
     default).
     """
     global _json_file
+    import logging
+
+    import structlog
+
     if _json_file is not None:
         _json_file.close()
         _json_file = None

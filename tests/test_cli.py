@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 from executive import __version__
-from tests.conftest import run_ariadne
+from tests.conftest import ROOT, run_ariadne
+
+#: Libraries that ``ariadne --help`` must not import (issue 17: start-up by lazy imports).
+HEAVY_MODULES = ("numpy", "structlog", "pluggy", "py_trees", "yaml", "matplotlib", "numba")
 
 
 def test_version() -> None:
@@ -34,3 +40,15 @@ def test_log_json_writes_json_lines(tmp_path) -> None:
 
     events = [json.loads(line) for line in log.read_text().splitlines()]
     assert any(e["event"] == "plugin_registered" and e["layer"] == "executive" for e in events)
+
+
+def test_importing_the_cli_loads_no_heavy_library() -> None:
+    code = (
+        "import sys\n"
+        "import executive.cli.main\n"
+        f"print(' '.join(m for m in {HEAVY_MODULES!r} if m in sys.modules))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=ROOT, timeout=60, check=False)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == []

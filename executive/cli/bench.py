@@ -6,18 +6,16 @@ import os
 import platform
 from typing import Annotated, Any
 
-import numpy as np
 import typer
-from rich.console import Console
-from rich.table import Table
 
 from executive.errors import UserError
 from executive.jsonout import strict_json
-from executive.pluginmanager import load_catalog
 
 
 def machine_info() -> dict[str, Any]:
     """What the figures were measured on."""
+    import numpy as np
+
     return {
         "python": platform.python_version(),
         "implementation": platform.python_implementation(),
@@ -36,6 +34,8 @@ def bench(
     ] = False,
 ) -> None:
     """Run benchmark NAME and print its figures (--json: bench, figures, machine)."""
+    from executive.pluginmanager import load_catalog
+
     registry = load_catalog().registry("benchmark")
     if name is None:
         for entry in registry.entries():
@@ -50,6 +50,9 @@ def bench(
     if as_json:
         typer.echo(strict_json(result, indent=2))
         return
+    from rich.console import Console
+    from rich.table import Table
+
     table = Table("figure", "value", title=f"ariadne bench {name}" + (" (quick)" if quick else ""))
     for key, value in figures.items():
         table.add_row(key, f"{value:,.4g}" if isinstance(value, float) else str(value))

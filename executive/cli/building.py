@@ -12,14 +12,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
-from rich.table import Table
-from rich.text import Text
 
 from executive.errors import UserError, escape_controls
 from executive.jsonout import strict_json
-from executive.pluginmanager import load_catalog
-from executive.spatialdb import building_summary, load_building
 
 app = typer.Typer(
     help="Check, summarise and export buildings (spatial databases).", no_args_is_help=True
@@ -40,6 +35,8 @@ def _json_for_terminal(value: object) -> str:
 @app.command()
 def check(path: PathArg) -> None:
     """Parse and validate a building; print every problem as FILE:LINE: message."""
+    from executive.spatialdb import building_summary, load_building
+
     building = load_building(path, check=True)
     summary = building_summary(building)
     source = escape_controls(str(building.source), one_line=True)
@@ -55,10 +52,16 @@ def show(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Summarise a building: levels, corridors, offices, doors, elevators, persons, area."""
+    from executive.spatialdb import building_summary, load_building
+
     summary = building_summary(load_building(path, check=True))
     if as_json:
         typer.echo(_json_for_terminal(summary))
         return
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
     console = Console()
     name = escape_controls(str(summary["name"]), one_line=True)
     table = Table("what", "count", title=Text(f"building {name}"))
@@ -88,6 +91,9 @@ def export_(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder (created).")],
 ) -> None:
     """Export a building with an exporter plugin into the folder OUT."""
+    from executive.pluginmanager import load_catalog
+    from executive.spatialdb import load_building
+
     registry = load_catalog().registry("exporter")
     if fmt not in registry:
         raise UserError(f"unknown export format {fmt!r}; known: {', '.join(registry.names())}")

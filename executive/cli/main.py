@@ -3,6 +3,9 @@
 User mistakes (:class:`executive.errors.UserError` and subclasses) print one line per problem
 on stderr (``FILE:LINE[:COL]: message`` for files) and exit with status 2; run-time failures
 exit with 1. No traceback reaches the user for an expected error.
+
+Importing this module must stay cheap (``ariadne --help``): the command modules import numpy,
+structlog, py_trees, YAML and the plugin catalog inside the commands that use them.
 """
 
 from __future__ import annotations
@@ -13,7 +16,6 @@ from typing import Annotated
 
 import typer
 
-from executive import __version__
 from executive.cli import (
     bench,
     building,
@@ -52,6 +54,8 @@ app.command("simulate")(simulate.simulate)
 
 def _version(value: bool) -> None:
     if value:
+        from executive import __version__  # reads the package metadata: only when asked
+
         typer.echo(f"ariadne {__version__}")
         raise typer.Exit()
 

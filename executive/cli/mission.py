@@ -4,23 +4,24 @@ The lead mounts :data:`app` as ``ariadne mission``; errors propagate as
 :class:`executive.errors.AriadneError` to ``executive.cli.main``, which prints them (one
 ``FILE:LINE:COL: message`` line per problem) and exits 2. ``python -m executive.cli.mission``
 runs the same app stand-alone with the same error handling.
+
+py_trees, YAML and the mission loader are imported inside the commands, so that ``ariadne
+--help`` does not load them; the option enums stay here because typer reads them at start.
 """
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import py_trees
 import typer
 
 from executive.errors import ConfigError, ConfigErrors, UserError
 from executive.jsonout import strict_json
-from executive.missions.loader import check_mission, load_mission, unique_errors
-from executive.missions.registry import BehaviourRegistry
+
+if TYPE_CHECKING:
+    import py_trees
 
 app = typer.Typer(
     name="mission",
@@ -53,6 +54,8 @@ def check(
         "files name against this building (a folder or .sdb).")] = None,
 ) -> None:
     """Validate mission (or schedule) files; print every problem as FILE:LINE:COL: message."""
+    from executive.missions.loader import check_mission, unique_errors
+    from executive.missions.registry import BehaviourRegistry
     from executive.missions.schedules import check_schedule, is_schedule
 
     building = None
@@ -79,6 +82,8 @@ def check(
 
 def _tree(path: Path) -> py_trees.behaviour.Behaviour:
     from executive.missions.build import build_tree
+    from executive.missions.loader import load_mission
+    from executive.missions.registry import BehaviourRegistry
 
     registry = BehaviourRegistry.from_catalog()
     return build_tree(load_mission(path, registry=registry), registry=registry)
@@ -92,6 +97,11 @@ def show(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Write to FILE.")] = None,
 ) -> None:
     """Draw the mission tree (py_trees display): ASCII, Graphviz DOT, or SVG via `dot`."""
+    import shutil
+    import subprocess
+
+    import py_trees
+
     root = _tree(file)
     if fmt == ShowFormat.ascii:
         text = py_trees.display.ascii_tree(root)
@@ -120,6 +130,8 @@ def _has_pydot() -> bool:
 
 def _dot(root: py_trees.behaviour.Behaviour) -> str:
     """DOT of a py_trees tree without pydot: shapes as py_trees draws them."""
+    import py_trees
+
     shapes = {
         py_trees.composites.Sequence: ("box", "orange"),
         py_trees.composites.Selector: ("octagon", "cyan"),
@@ -149,6 +161,8 @@ def behaviours(
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list.")] = False,
 ) -> None:
     """List the leaf behaviour types with their parameters and docs."""
+    from executive.missions.registry import BehaviourRegistry
+
     specs = BehaviourRegistry.from_catalog().specs()
     if as_json:
         typer.echo(strict_json([s.as_json() for s in specs], indent=2))
@@ -176,6 +190,8 @@ def export(
 ) -> None:
     """Export a mission (and the missions it includes) as BehaviorTree.CPP v4 XML (Groot2)."""
     from executive.missions.btcpp import export_btcpp
+    from executive.missions.loader import load_mission
+    from executive.missions.registry import BehaviourRegistry
 
     registry = BehaviourRegistry.from_catalog()
     text = export_btcpp(load_mission(file, registry=registry), registry=registry)
@@ -194,6 +210,8 @@ def import_(
 ) -> None:
     """Import BT.CPP v4 XML that uses known behaviour types as mission YAML (+ subtrees)."""
     from executive.missions.btcpp import write_imported
+    from executive.missions.loader import check_mission
+    from executive.missions.registry import BehaviourRegistry
 
     registry = BehaviourRegistry.from_catalog()
     written = write_imported(file, output, registry=registry, force=force)

@@ -16,11 +16,7 @@ from typing import Annotated, Any
 import typer
 
 from executive.errors import UserError
-from executive.jobs import PlanningContext, default_robots, format_time, load_jobs
 from executive.jsonout import strict_json
-from executive.pluginmanager import load_catalog
-from executive.spatialdb import Topology, load_building
-from executive.traveltime import TravelGraph
 
 app = typer.Typer(help="Plan routes and schedule pickup-and-delivery jobs.",
                   no_args_is_help=True)
@@ -45,6 +41,9 @@ def plan_route(
     blocked_doors: list[int] | None = None,
 ) -> dict[str, Any]:
     """The ``plan route --json`` object for a building file and two place names."""
+    from executive.pluginmanager import load_catalog
+    from executive.spatialdb import Topology, load_building
+
     building = load_building(path, check=True)
     catalog = load_catalog()
     routes = catalog.registry("route_planner")
@@ -131,6 +130,11 @@ def plan_jobs(
     time_limit_s: float = 10.0,
 ) -> dict[str, Any]:
     """The ``plan jobs --json`` object."""
+    from executive.jobs import PlanningContext, default_robots, load_jobs
+    from executive.pluginmanager import load_catalog
+    from executive.spatialdb import Topology, load_building
+    from executive.traveltime import TravelGraph
+
     if robots < 1:
         raise UserError(f"--robots must be at least 1, got {robots}")
     building = load_building(path, check=True)
@@ -163,6 +167,8 @@ def jobs_(
     as_json: JsonOpt = False,
 ) -> None:
     """Schedule the jobs of JOBS.yaml on N robots; print assignments and the unassigned."""
+    from executive.jobs import format_time
+
     result = plan_jobs(building, jobs_file, robots=robots, scheduler=scheduler,
                        explain=explain, preemptive=preemptive, time_limit_s=time_limit)
     if as_json:

@@ -16,22 +16,22 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import structlog
 import typer
 
-from executive.datatypes import Features
 from executive.errors import PluginError, UserError
-from executive.interfaces import FeatureExtractor
 from executive.jsonout import strict_json
-from executive.pluginmanager import load_catalog
 
-log = structlog.get_logger()
+if TYPE_CHECKING:
+    from executive.datatypes import Features
+    from executive.interfaces import FeatureExtractor
 
 
 def make_extractor(name: str) -> FeatureExtractor:
     """The registered extractor ``name`` (``split-merge`` = ``split_merge``); UserError if none."""
+    from executive.pluginmanager import load_catalog
+
     key = name.strip().replace("-", "_")
     catalog = load_catalog()
     try:
@@ -52,13 +52,15 @@ def features(
     ] = None,
 ) -> None:
     """Stream the corridor features of every scan of LOG (one line per scan)."""
+    import structlog
+
     from executive.cli.scans import open_sensor
     from executive.datalayer import DataLayer
 
     chosen = make_extractor(extractor)
     sensor = open_sensor(log_path, fmt)
     layer = DataLayer.for_sensor(sensor.metadata) if _has_metadata(sensor) else DataLayer()
-    bound = log.bind(layer="II", extractor=chosen.name)
+    bound = structlog.get_logger().bind(layer="II", extractor=chosen.name)
     previous = None
     count = found = 0
     sensor.open()

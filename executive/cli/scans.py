@@ -9,19 +9,19 @@ the replay sensors come from the plugin catalog like any other sensor.
 
 from __future__ import annotations
 
-import gzip
 import math
 from collections import Counter
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from executive.errors import UserError
-from executive.interfaces import Sensor
 from executive.jsonout import strict_json
 from executive.paths import exists, is_dir
-from executive.pluginmanager import load_catalog
+
+if TYPE_CHECKING:
+    from executive.interfaces import Sensor
 
 app = typer.Typer(
     name="scans",
@@ -52,6 +52,8 @@ def detect_format(path: Path) -> str:
         return "carmen"
     if name.endswith(ROSBAG_SUFFIXES):
         return "rosbag"
+    import gzip
+
     try:
         with path.open("rb") as stream:
             head = stream.read(4096)
@@ -69,6 +71,9 @@ def detect_format(path: Path) -> str:
 
 def open_sensor(path: Path, fmt: str | None) -> Sensor:
     """Instantiate the replay sensor for ``path`` (``fmt`` names a sensor plugin)."""
+    from executive.interfaces import Sensor
+    from executive.pluginmanager import load_catalog
+
     if not exists(path):
         raise UserError(f"{path}: no such file or folder")
     name = fmt or detect_format(path)

@@ -11,15 +11,12 @@ it); then a summary table, and the path of the report. The run folder holds
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from executive.jobs import format_time
-from executive.simulation.scenario import default_scenario_path, load_scenario
+if TYPE_CHECKING:
+    from rich.table import Table
 
 
 def simulate(
@@ -43,7 +40,12 @@ def simulate(
     no_plots: Annotated[bool, typer.Option("--no-plots", help="Skip the plots.")] = False,
 ) -> None:
     """Simulate SCENARIO and write the run folder (report.json, events.jsonl, plots)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from executive.jobs import format_time
     from executive.simulation.run import run_simulation
+    from executive.simulation.scenario import default_scenario_path, load_scenario
 
     if speed is not None and not speed > 0:
         raise typer.BadParameter("must be positive", param_hint="--speed")
@@ -78,6 +80,10 @@ def simulate(
 
 def summary_table(report: dict[str, Any]) -> Table:
     """The end-of-run table: jobs, distances, rides, doors, charges, incidents, faults."""
+    from rich.table import Table
+
+    from executive.jobs import format_time
+
     jobs = report["jobs"]
     table = Table("what", "value", title=f"simulation {report['scenario']} (seed "
                                         f"{report['seed']})")

@@ -17,8 +17,6 @@ import typer
 
 from executive.errors import UserError
 from executive.paths import exists
-from executive.pluginmanager import load_catalog
-from executive.spatialdb import load_building
 
 
 def survey_command(
@@ -31,6 +29,8 @@ def survey_command(
 ) -> None:
     """Survey corridor N's right and left walls from a ride; print its section."""
     from executive.localization.survey import corridor_section, survey_corridor
+    from executive.pluginmanager import load_catalog
+    from executive.spatialdb import load_building
 
     if not exists(log_path):
         raise UserError(f"{log_path}: no such log file")
