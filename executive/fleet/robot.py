@@ -307,6 +307,7 @@ class RobotProcess:
             else:
                 self._update(run, order, refs)
             return
+        self._speak(order.version)
         key = (order.order_id, order.order_update_id)
         if key in self._seen_orders:
             log.info("order_repeated", layer="fleet", robot=self.serial, order=order.order_id)
@@ -325,6 +326,14 @@ class RobotProcess:
                  nodes=len(order.nodes), base=run.base_end + 1,
                  mission=run.run.mission if run.run else None,
                  coded=len(self.devices.codes) if self.devices is not None else 0)
+
+    def _speak(self, version: str) -> None:
+        """Answer in the version of the master whose order was taken (2.0.x or 2.1)."""
+        answer = vda5050.answer_version(version)
+        if answer != self.header.version:
+            self.header.version = answer
+            log.info("protocol_version", layer="fleet", robot=self.serial, version=answer,
+                     master=version[:16])
 
     def _update(self, run: _OrderRun, update: vda5050.Order, refs: Any) -> None:
         """Stitch ``update`` onto ``run`` at its decision point, or reject it."""
@@ -699,7 +708,8 @@ class RobotProcess:
             action_states=actions + list(self._instant_states),
             errors=self._order_errors + self.errors + [e for _, e in self._incidents],
             velocity_mps=0.0, position_initialized=not state.lost, loads=loads,
-            information=information, maps=self._maps)
+            information=information,
+            maps=self._maps if self.header.version == vda5050.VERSION else [])
 
     def publish_state(self) -> dict[str, Any]:
         """Publish (and return) ``state``; ``visualization`` goes out with it."""

@@ -135,19 +135,29 @@ class HeaderFactory:
         self.serial = serial
         self._clock = clock or (lambda: datetime.now(UTC))
         self._counters: dict[str, int] = {}
+        #: The protocol version in the headers (see :func:`answer_version`).
+        self.version = VERSION
 
     def header(self, topic: str) -> dict[str, Any]:
         """The next header of ``topic``."""
         n = self._counters.get(topic, 0)
         self._counters[topic] = n + 1
-        return {"headerId": n, "timestamp": iso_timestamp(self._clock()), "version": VERSION,
-                "manufacturer": self.manufacturer, "serialNumber": self.serial}
+        return {"headerId": n, "timestamp": iso_timestamp(self._clock()),
+                "version": self.version, "manufacturer": self.manufacturer,
+                "serialNumber": self.serial}
 
     def topic(self, topic: str, *, interface: str = INTERFACE_NAME,
               major: str = MAJOR_VERSION) -> str:
         """This sender's topic ``topic``."""
         return topic_for(self.serial, topic, manufacturer=self.manufacturer,
                          interface=interface, major=major)
+
+
+def answer_version(theirs: str) -> str:
+    """The version to answer a master that speaks ``theirs`` in: a 2.0.x master gets 2.0.0
+    (its schema knows no 2.1 field the robot would need; ``state.maps`` is left out), any
+    other 2.x master 2.1.0 (a newer minor version reads 2.1 messages)."""
+    return "2.0.0" if theirs.startswith("2.0.") else VERSION
 
 
 # --------------------------------------------------------------------------- builders
@@ -812,6 +822,8 @@ class Order:
     serial: str
     nodes: tuple[OrderNode, ...]
     edges: tuple[OrderEdge, ...] = ()
+    #: The protocol version of the master that sent it (its header's ``version``).
+    version: str = VERSION
 
     @property
     def base_end(self) -> int:
@@ -879,7 +891,7 @@ def parse_order(message: Mapping[str, Any]) -> Order:
     edges = tuple(OrderEdge(e["edgeId"], e["sequenceId"], bool(e["released"]))
                   for e in raw_edges)
     return Order(message["orderId"], message["orderUpdateId"], message["serialNumber"],
-                 tuple(nodes), edges)
+                 tuple(nodes), edges, str(message["version"]))
 
 
 def parse_instant_actions(message: Mapping[str, Any]) -> list[tuple[str, str]]:

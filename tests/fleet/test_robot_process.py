@@ -465,3 +465,20 @@ def test_standard_pick_and_drop_need_no_ariadne_parameters(rig):  # type: ignore
     assert run.run.parameters == {"pickup": "C1-T11", "delivery": "C1-T16"}  # C1-T11: post
     assert rig.run(lambda: run.done, 400.0)
     assert run.states["S.1-drop"][1] == "FINISHED"
+
+
+def test_a_master_on_2_0_is_answered_in_2_0(rig, vda_schema):  # type: ignore[no-untyped-def]
+    """A 2.0.x master control gets state in 2.0.0 (without the 2.1 ``maps``); a 2.1 master's
+    order switches the robot back."""
+    nodes = [("n0", 0, "C1-T11", True), ("n1", 2, "C1-T12", True)]
+    old = {**_standard_order(rig, "W.1", 0, nodes, [("e1", 1, True)]), "version": "2.0.0"}
+    rig.hub.publish(rig.robot.topic("order"), old)
+    rig.step()
+    state = rig.robot.publish_state()
+    assert state["orderId"] == "W.1" and state["version"] == "2.0.0" and "maps" not in state
+    new = _standard_order(rig, "W.2", 0, nodes, [("e1", 1, True)])
+    rig.hub.publish(rig.robot.topic("order"), new)
+    rig.step()
+    state = rig.robot.publish_state()
+    assert state["orderId"] == "W.2" and state["version"] == "2.1.0" and state["maps"]
+    validate_all(rig.messages, vda_schema)
