@@ -143,8 +143,10 @@ class MissionServer:
         self.graph = TravelGraph(self.topology, TravelModel(speed_mps=0.6))
         self.context = PlanningContext(building, self.graph)
         self.locator = CorridorLocator(building, penalty=lambda c: 0.0 if c.is_elevator else 1.0)
-        self.header = vda5050.HeaderFactory(manufacturer="ariadne", serial="mission-server",
-                                            clock=header_clock)
+        self._header_clock = header_clock
+        #: Per robot: the header of what the server sends it (VDA 5050 2.1, 6.4: the
+        #: header names the vehicle a message is for; ``headerId`` counts per topic).
+        self._headers: dict[tuple[str, str], vda5050.HeaderFactory] = {}
         self.device_status = device_status
         self.charger = charger_place_of(building) if self.policy.charge else None
         self.parking: list[ParkingSpot] = parking_spots(building) if self.policy.park else []
@@ -732,10 +734,19 @@ class MissionServer:
         view.route = []
         self._due = True
 
+    def header_for(self, view: RobotView) -> vda5050.HeaderFactory:
+        """The header factory of messages to ``view``'s robot (its manufacturer and serial)."""
+        key = (view.manufacturer, view.serial)
+        header = self._headers.get(key)
+        if header is None:
+            header = self._headers[key] = vda5050.HeaderFactory(
+                manufacturer=view.manufacturer, serial=view.serial, clock=self._header_clock)
+        return header
+
     def _instant(self, view: RobotView, actions: list[dict[str, Any]]) -> None:
         self.bus.publish(vda5050.topic_for(view.serial, "instantActions",
                                            manufacturer=view.manufacturer),
-                         vdamission.build_instant(self.header, actions))
+                         vdamission.build_instant(self.header_for(view), actions))
 
     # ----------------------------------------------------------------- the clock
 
@@ -1132,7 +1143,7 @@ class MissionServer:
             x, y = self.building.corridor(self.charger.corridor).to_global(
                 self.charger.along_m, 0.0)
             order = vda5050.build_order(
-                self.header, order_id=order_id,
+                self.header_for(view), order_id=order_id,
                 segments=[(None, vda5050.OrderStop("startCharging", "<charger>", None, x, y,
                                                    self.charger.floor,
                                                    action_id=f"{order_id}-drop"))])
@@ -1229,7 +1240,7 @@ class MissionServer:
         action = vdamission.run_action(f"{run.run_id}-run", mission=run.mission,
                                        parameters=run.parameters, run=run.run_id, job=run.job,
                                        digest=run.digest, codes=codes)
-        return vdamission.build_run_order(self.header, order_id=run.run_id, at=pos,
+        return vdamission.build_run_order(self.header_for(view), order_id=run.run_id, at=pos,
                                           action=action)
 
     def _start_place(self, view: RobotView) -> Place | None:
@@ -1258,7 +1269,7 @@ class MissionServer:
         pos = view.position
         assert pos is not None
         start = self.nearest_place(pos[0], pos[1], pos[2])
-        return orders.job_order(self.header, order_id=order_id, job=job, pickup=pickup,
+        return orders.job_order(self.header_for(view), order_id=order_id, job=job, pickup=pickup,
                                 start=start, at=pos, plan=self._plan, building=self.building)
 
     def _send(self, view: RobotView, order: dict[str, Any]) -> None:

@@ -78,6 +78,11 @@ def test_a_job_runs_the_delivery_mission_with_the_orders_door_code(rig, vda_sche
     assert rig.door(3).openings >= 1 and rig.door(3).rejected == 0
     # the executive ran every 1/16 s while busy
     assert rig.robot.cycles > 16 * 20
+    # the server's orders name the robot they are for in their header (VDA 5050 2.1, 6.4)
+    sent = [p for t, p in rig.messages if t == rig.robot.topic("order")]
+    assert sent and all((p["manufacturer"], p["serialNumber"]) ==
+                        (rig.robot.header.manufacturer, "r1") for p in sent)
+    assert [p["headerId"] for p in sent] == list(range(len(sent)))
     order = next(p for t, p in rig.messages if t.endswith("/order"))
     [action] = order["nodes"][0]["actions"]
     assert action["actionType"] == "runMission"
