@@ -644,13 +644,20 @@ class MissionServer:
     def _attempts(self, job_id: str) -> int:
         return sum(1 for r in self.store.runs(job_id=job_id) if r["status"] == "failed")
 
+    def _orders_sent(self, job_id: str) -> int:
+        """Plain orders sent for ``job_id`` so far (its store history's assignments to a
+        robot): the attempt count of robots without ``runMission``, kept across restarts."""
+        return sum(1 for _, dest, robot, _ in self.store.history(job_id)
+                   if dest == JobState.ASSIGNED.value and robot)
+
     def _job_failed(self, job_id: str, view: RobotView, reason: str, now_s: float) -> None:
         """A run of ``job_id`` failed on ``view``'s robot: retry it or fail it for good."""
         job = self.store.get(job_id)
         self.failed_on.setdefault(job_id, set()).add(view.serial)
         if job.state not in ACTIVE:
             return
-        attempts = self._attempts(job_id) if view.runs_missions else max(view.attempts, 1)
+        attempts = (self._attempts(job_id) if view.runs_missions
+                    else max(self._orders_sent(job_id), 1))
         carrying = self.custody.get(job_id) == view.serial and job_id in view.loads
         event = {"job": job_id, "robot": view.serial, "reason": reason, "attempts": attempts,
                  "where": self.where(view), "t_s": now_s}
@@ -1080,8 +1087,9 @@ class MissionServer:
             return False
         self._end_park(view)
         handover = self.store.handover_place(job.id)
-        attempt = len(self.store.runs(job_id=job.id)) + 1 if view.runs_missions else (
-            view.attempts + 1)
+        # order ids are per job attempt: <job>.<n> (docs/fleet.md, "VDA 5050")
+        attempt = (len(self.store.runs(job_id=job.id)) if view.runs_missions
+                   else self._orders_sent(job.id)) + 1
         order_id = f"{job.id}.{attempt}"
         plan = self.plan_of_job(job)
         first = plan.first
@@ -1097,7 +1105,6 @@ class MissionServer:
                 run = self.library.run(order_id, name, params, job=job.id)
                 order = self._run_order(view, run, plan)
             else:
-                view.attempts += 1
                 run = None
                 order = self._job_order(view, job, order_id, handover or job.pickup)
         except (PlanningError, ConfigError, ConfigErrors, UserError) as error:

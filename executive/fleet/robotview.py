@@ -42,7 +42,6 @@ class RobotView:
     runs_missions: bool = False
     assignment: Assignment | None = None
     route: list[tuple[int, float, float]] = field(default_factory=list)
-    attempts: int = 0
     #: The information and incident sequence numbers already recorded.
     seen_info: set[str] = field(default_factory=set)
     #: The orders this server sent the robot or took up after a restart: an order still

@@ -193,3 +193,35 @@ def test_a_mission_request_with_a_refused_value_is_refused(building, tmp_path) -
         hub.server.check_request("night_patrol", {"rounds": 2})
     finally:
         hub.close()
+
+
+def test_plain_order_ids_count_attempts_per_job_not_per_robot(building, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A robot without runMission gets order ``<job>.<attempt>``: its second job's first
+    order is ``J2.1`` (the count was the robot's, so J2 went out as J2.2 and a robot's
+    fourth order of any job counted as a job's fourth attempt)."""
+    from executive.fleet.vdarobot import KinematicVdaRobot
+
+    hub = FleetHub(building, tmp_path)
+    try:
+        server = hub.server
+        robot = KinematicVdaRobot(serial="k1", bus=hub.hub.client(), speed_mps=25.0,
+                                  service_s=0.0, start=server.place_xy("post"))
+        robot.connect()
+        robot.publish_state()
+        server.tick()
+        sent: list[str] = []
+        hub.hub.subscribe(robot.topic("order"), lambda t, p: sent.append(p["orderId"]))
+        for job_id in ("J1", "J2"):
+            job, _ = server.submit_job(pickup="post", delivery="C1-T12")
+            for _ in range(400):
+                hub.clock.advance(0.1)
+                robot.step(hub.clock.now_s(), 0.1)
+                robot.publish_state()
+                server.tick()
+                if hub.store.get(job.id).state is JobState.DELIVERED:
+                    break
+            assert hub.store.get(job.id).state is JobState.DELIVERED, job_id
+        assert [s.rsplit(".", 1)[1] for s in sent] == ["1", "1"]
+        assert server._orders_sent(sent[1].rsplit(".", 1)[0]) == 1
+    finally:
+        hub.close()
