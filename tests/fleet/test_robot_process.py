@@ -273,7 +273,7 @@ def test_order_codes_are_keyed_by_device_and_never_printed(rig):  # type: ignore
     s = rig.server
     route = s._plan("post", "C1-T21")  # across floors: door, elevator call and floor
     x, y, f = s.place_xy("C1-T21")
-    raw = vda5050.build_order(s.header, order_id="C.1", segments=[
+    raw = vda5050.build_order(s.header_for(s.robots["r1"]), order_id="C.1", segments=[
         (route, vda5050.OrderStop("drop", "C1-T21", "C", x, y, f))],
         position_of=lambda c, a: s.building.corridor(c).to_global(a, 0.0))
     codes = OrderCodes(vda5050.parse_order(raw))
