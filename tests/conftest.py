@@ -8,6 +8,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# No deadline on property tests: speed is measured by the benchmarks, not by tests, and a
+# first example that loads numba or compiles a kernel on a busy 2-core machine took more
+# than hypothesis's 200 ms and failed a test of something else.
+settings.register_profile("ariadne", deadline=None)
+settings.load_profile("ariadne")
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data"
