@@ -17,6 +17,7 @@ from executive.errors import ConfigError, UserError
 from executive.paths import is_dir
 
 if TYPE_CHECKING:
+    from executive.fleet.bus import BrokerAuth
     from executive.fleet.hardware import HardwareConfig
     from executive.missions.library import MissionLibrary
 
@@ -35,7 +36,8 @@ def server(
     db: Annotated[Path, typer.Option("--db", help="SQLite job database (created if missing).")],
     port: Annotated[int, typer.Option("--port", help="HTTP port on the host.")],
     broker: Annotated[str | None, typer.Option(
-        "--broker", help="MQTT broker mqtt://host:port; without it, the in-process bus.")] = None,
+        "--broker", help="MQTT broker mqtt://host:port (mqtts:// for TLS); without it, the "
+                         "in-process bus.")] = None,
     token: Annotated[str | None, typer.Option(
         "--token", help="Bearer token for writes (default: $ARIADNE_TOKEN, else random, "
                         "printed once).")] = None,
@@ -63,6 +65,16 @@ def server(
     delivery_mission: Annotated[str, typer.Option(
         "--delivery-mission", help="The mission every pickup-and-delivery job runs.")
                                 ] = "deliver.yaml",
+    mqtt_credentials: Annotated[Path | None, typer.Option(
+        "--mqtt-credentials", help="File with the broker username (line 1) and password "
+                                   "(line 2); default: $ARIADNE_MQTT_USERNAME and "
+                                   "$ARIADNE_MQTT_PASSWORD.")] = None,
+    mqtt_ca: Annotated[Path | None, typer.Option(
+        "--mqtt-ca", help="CA certificate that signed the broker's (mqtts://).")] = None,
+    mqtt_cert: Annotated[Path | None, typer.Option(
+        "--mqtt-cert", help="Client certificate, for a broker that asks for one.")] = None,
+    mqtt_key: Annotated[Path | None, typer.Option(
+        "--mqtt-key", help="The client certificate's private key.")] = None,
 ) -> None:
     """Run the mission server: jobs in SQLite, HTTP API and web pages, dispatch over a bus."""
     from executive.fleet.server import FleetServer, make_bus, new_token, serve
@@ -78,7 +90,8 @@ def server(
         typer.echo(f"ariadne server: write token {write_token}", err=True)
     library = _library(missions)
     loaded = load_building(building)
-    bus = make_bus(broker)
+    bus = make_bus(broker, auth=_broker_auth(broker, mqtt_credentials, mqtt_ca, mqtt_cert,
+                                             mqtt_key))
     embedded = None
     if broker is None and (3 if sim_robots is None else sim_robots) > 0:
         from executive.pluginmanager import load_catalog
@@ -94,6 +107,19 @@ def server(
     transport = f"mqtt {broker}" if broker else "in-process bus"
     typer.echo(f"ariadne server: http://{host}:{port}/ ({transport})", err=True)
     serve(fleet, host=host, port=port)
+
+
+def _broker_auth(broker: str | None, credentials: Path | None, ca: Path | None,
+                 cert: Path | None, key: Path | None) -> BrokerAuth | None:
+    """The broker login of the ``--mqtt-*`` options (or the environment)."""
+    from executive.fleet.bus import BrokerAuth
+
+    if broker is None:
+        if any(o is not None for o in (credentials, ca, cert, key)):
+            raise UserError("--mqtt-credentials, --mqtt-ca, --mqtt-cert and --mqtt-key need "
+                            "--broker")
+        return None
+    return BrokerAuth.load(credentials=credentials, ca_file=ca, cert_file=cert, key_file=key)
 
 
 def _library(folders: list[Path] | None) -> MissionLibrary:
@@ -114,7 +140,8 @@ def robot(
     drive: Annotated[str | None, typer.Option(
         "--drive", help="Real hardware: the drive plugin (register_drives).")] = None,
     serial: Annotated[str, typer.Option("--serial", help="VDA 5050 serial number.")] = "r1",
-    broker: Annotated[str | None, typer.Option("--broker", help="mqtt://host:port")] = None,
+    broker: Annotated[str | None, typer.Option(
+        "--broker", help="mqtt://host:port (mqtts:// for TLS)")] = None,
     building: Annotated[Path, typer.Option("--building", help="Building folder.")] = Path(
         "buildings/robobench"),
     start: Annotated[str, typer.Option(
@@ -146,6 +173,16 @@ def robot(
     missions: Annotated[list[Path] | None, typer.Option(
         "--missions", help="A folder of your own missions (repeatable; searched before "
                            "the shipped missions/, which are always there).")] = None,
+    mqtt_credentials: Annotated[Path | None, typer.Option(
+        "--mqtt-credentials", help="File with the broker username (line 1) and password "
+                                   "(line 2); default: $ARIADNE_MQTT_USERNAME and "
+                                   "$ARIADNE_MQTT_PASSWORD.")] = None,
+    mqtt_ca: Annotated[Path | None, typer.Option(
+        "--mqtt-ca", help="CA certificate that signed the broker's (mqtts://).")] = None,
+    mqtt_cert: Annotated[Path | None, typer.Option(
+        "--mqtt-cert", help="Client certificate, for a broker that asks for one.")] = None,
+    mqtt_key: Annotated[Path | None, typer.Option(
+        "--mqtt-key", help="The client certificate's private key.")] = None,
 ) -> None:
     """Run the executive on a robot speaking VDA 5050 over MQTT (--sim or --scanner PORT)."""
     import signal
@@ -174,7 +211,8 @@ def robot(
         hardware = _hardware_config(robot_config, drive_port, drive_baud, drive_option or [])
     if not 0.5 <= state_rate_hz <= 10.0:
         raise UserError(f"--state-rate-hz {state_rate_hz} is outside 0.5..10")
-    bus = MqttBus(broker, client_id=f"ariadne-robot-{manufacturer}-{serial}")
+    bus = MqttBus(broker, client_id=f"ariadne-robot-{manufacturer}-{serial}",
+                  auth=_broker_auth(broker, mqtt_credentials, mqtt_ca, mqtt_cert, mqtt_key))
     library = _library(missions)
     catalog = load_catalog()
     loaded = load_building(building)
@@ -230,3 +268,25 @@ def _hardware_config(path: Path | None, port: str | None, baud: int | None,
         except yaml.YAMLError:
             extra[key.strip()] = text
     return config.with_drive(**extra, port=port, baud=baud)
+
+
+def broker_logins(
+    folder: Annotated[Path, typer.Argument(help="Folder for the password file, the ACL and "
+                                                "one credentials file per user.")],
+    robot: Annotated[list[str], typer.Option(
+        "--robot", help="A robot as MANUFACTURER/SERIAL (repeatable).")],
+) -> None:
+    """Write Mosquitto logins for a fleet: a user per robot, limited by an ACL to its own
+    topics, one for the server and one for the door and elevator controllers."""
+    from executive.fleet.mosquitto import write_fleet_logins
+
+    robots = []
+    for text in robot:
+        manufacturer, _, serial = text.partition("/")
+        if not manufacturer or not serial:
+            raise UserError(f"--robot {text!r} is not MANUFACTURER/SERIAL")
+        robots.append((manufacturer, serial))
+    logins = write_fleet_logins(folder, robots)
+    typer.echo(f"password_file {logins.password_file}\nacl_file {logins.acl_file}")
+    for user, path in sorted(logins.credentials.items()):
+        typer.echo(f"{user}: --mqtt-credentials {path}")

@@ -49,6 +49,7 @@ app.command("plugins")(plugins_cmd.plugins)
 app.command("bench")(bench.bench)
 app.command("server")(fleet.server)
 app.command("robot")(fleet.robot)
+app.command("broker-logins")(fleet.broker_logins)
 app.command("simulate")(simulate.simulate)
 
 

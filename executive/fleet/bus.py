@@ -8,9 +8,11 @@ simulation do not know which one they run on.
 * :class:`InProcessBus` — the embedded default: synchronous delivery in the publisher's
   thread, retained messages, a last will published by :meth:`InProcessBus.drop` (a broken
   connection), never by :meth:`close`.
-* :class:`MqttBus` — a real broker (Mosquitto) at ``mqtt://host:port``: QoS 1, a last will
-  (the VDA 5050 ``connection`` CONNECTIONBROKEN), automatic reconnection with exponential
-  backoff and re-subscription.
+* :class:`MqttBus` — a real broker (Mosquitto) at ``mqtt://host:port`` or, with TLS,
+  ``mqtts://host:port``: QoS 1, a last will (the VDA 5050 ``connection``
+  CONNECTIONBROKEN), automatic reconnection with exponential backoff and
+  re-subscription; a username and password (:class:`BrokerAuth`: from a file or the
+  environment, never from the command line, never logged) and CA or client certificates.
 
 A payload that is not a JSON object, is larger than :data:`MAX_PAYLOAD_BYTES` or nests
 deeper than :data:`MAX_PAYLOAD_DEPTH` is logged as ``message_dropped`` (topic and reason,
@@ -23,16 +25,19 @@ from __future__ import annotations
 
 import abc
 import json
+import os
 import threading
 import time
 import uuid
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
 import structlog
 
+from executive.datatypes import Secret
 from executive.errors import UserError
 
 log = structlog.get_logger()
@@ -227,16 +232,72 @@ class InProcessBus(MessageBus):
         self._will = Will(topic, dict(payload), retain)
 
 
+#: Environment variables of the broker login (when no credentials file is given).
+USERNAME_VARIABLE = "ARIADNE_MQTT_USERNAME"
+PASSWORD_VARIABLE = "ARIADNE_MQTT_PASSWORD"
+
+
 def parse_broker_url(url: str) -> tuple[str, int]:
-    """``mqtt://host:port`` (port default 1883) as ``(host, port)``; UserError otherwise."""
+    """``mqtt://host:port`` (port default 1883) or ``mqtts://host:port`` (TLS, default
+    8883) as ``(host, port)``; UserError otherwise, and for a URL that carries a user or
+    password (they belong in a credentials file or the environment)."""
     parsed = urlparse(url)
-    if parsed.scheme != "mqtt" or not parsed.hostname:
-        raise UserError(f"broker URL {url!r} is not mqtt://host:port")
+    if parsed.scheme not in ("mqtt", "mqtts") or not parsed.hostname:
+        raise UserError(f"broker URL {url!r} is not mqtt://host:port or mqtts://host:port")
+    if parsed.username is not None or parsed.password is not None:
+        raise UserError("the broker URL must not carry a user or password: give them in a "
+                        f"credentials file or in {USERNAME_VARIABLE} / {PASSWORD_VARIABLE}")
     try:
-        port = parsed.port or 1883
+        port = parsed.port or (8883 if parsed.scheme == "mqtts" else 1883)
     except ValueError:
         raise UserError(f"broker URL {url!r} has a bad port") from None
     return parsed.hostname, port
+
+
+@dataclass(frozen=True)
+class BrokerAuth:
+    """How a client logs in to the broker: a username and password, certificates.
+
+    The password is a :class:`~executive.datatypes.Secret` (never printed). ``ca_file``
+    verifies the broker's certificate (default: the system's CAs) on ``mqtts://``;
+    ``cert_file`` / ``key_file`` are a client certificate for brokers that ask for one.
+    """
+
+    username: str | None = None
+    password: Secret | None = field(default=None, repr=False)
+    ca_file: Path | None = None
+    cert_file: Path | None = None
+    key_file: Path | None = None
+
+    @classmethod
+    def load(cls, *, credentials: Path | None = None, ca_file: Path | None = None,
+             cert_file: Path | None = None, key_file: Path | None = None,
+             environ: Mapping[str, str] | None = None) -> BrokerAuth:
+        """The login from ``credentials`` (a file: the username on its first line, the
+        password on its second) or else the environment (:data:`USERNAME_VARIABLE`,
+        :data:`PASSWORD_VARIABLE`); UserError naming the file for a bad one."""
+        env = os.environ if environ is None else environ
+        username: str | None = env.get(USERNAME_VARIABLE) or None
+        password: str | None = env.get(PASSWORD_VARIABLE) or None
+        if credentials is not None:
+            try:
+                lines = credentials.read_text(encoding="utf-8").splitlines()
+            except (OSError, UnicodeDecodeError) as error:
+                raise UserError(f"{credentials}: cannot read the broker credentials "
+                                f"({type(error).__name__})") from None
+            if len(lines) < 2 or not lines[0].strip() or not lines[1]:
+                raise UserError(f"{credentials}:1: a credentials file holds the username "
+                                "on its first line and the password on its second")
+            username, password = lines[0].strip(), lines[1]
+        if password is not None and username is None:
+            raise UserError(f"a broker password without a username ({USERNAME_VARIABLE})")
+        for label, path in (("CA", ca_file), ("certificate", cert_file), ("key", key_file)):
+            if path is not None and not path.is_file():
+                raise UserError(f"{path}: no such {label} file")
+        if (cert_file is None) != (key_file is None):
+            raise UserError("a client certificate needs both --mqtt-cert and --mqtt-key")
+        return cls(username, Secret(password) if password is not None else None, ca_file,
+                   cert_file, key_file)
 
 
 class MqttBus(MessageBus):
@@ -257,17 +318,29 @@ class MqttBus(MessageBus):
         max_backoff_s: float = 8.0,
         connect_timeout_s: float = 10.0,
         keepalive_s: int = 10,
+        auth: BrokerAuth | None = None,
     ) -> None:
         import paho.mqtt.client as mqtt
 
         self.url = url
         self.host, self.port = parse_broker_url(url)
+        auth = auth or BrokerAuth()
         self.client_id = client_id or f"ariadne-{uuid.uuid4().hex[:10]}"
         self.connect_timeout_s = connect_timeout_s
         self.keepalive_s = keepalive_s
         self._mqtt = mqtt
         self._client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=self.client_id,
                                    clean_session=True)
+        if auth.username is not None:
+            self._client.username_pw_set(
+                auth.username, auth.password.reveal() if auth.password is not None else None)
+        if url.startswith("mqtts:") or auth.ca_file is not None:
+            self._client.tls_set(
+                ca_certs=str(auth.ca_file) if auth.ca_file else None,
+                certfile=str(auth.cert_file) if auth.cert_file else None,
+                keyfile=str(auth.key_file) if auth.key_file else None)
+        #: The broker's answer to the last refused connection (e.g. "Not authorized").
+        self.refused: str | None = None
         self._client.reconnect_delay_set(min_delay=min_backoff_s, max_delay=max_backoff_s)
         self._client.max_queued_messages_set(100_000)
         self._client.on_connect = self._on_connect
@@ -302,6 +375,9 @@ class MqttBus(MessageBus):
             self._client.connect_async(self.host, self.port, keepalive=self.keepalive_s)
             self._client.loop_start()
         if not self._connected.wait(self.connect_timeout_s):
+            if self.refused is not None:
+                raise ConnectionError(f"the MQTT broker at {self.url} refused the "
+                                      f"connection: {self.refused}")
             raise ConnectionError(f"no MQTT broker answered at {self.url} within "
                                   f"{self.connect_timeout_s:g} s")
         self._wait_acks(self.connect_timeout_s)
@@ -359,8 +435,9 @@ class MqttBus(MessageBus):
     def _on_connect(self, client: Any, userdata: Any, flags: Any, reason_code: Any,
                     properties: Any) -> None:
         if reason_code.is_failure:
+            self.refused = str(reason_code)
             log.warning("mqtt_connect_refused", layer="fleet", broker=self.url,
-                        reason=str(reason_code))
+                        reason=self.refused)
             return
         with self._lock:
             patterns = sorted({p for p, _ in self._subs})
@@ -400,7 +477,8 @@ class MqttBus(MessageBus):
 
 
 def open_bus(url: str | None, **kwargs: Any) -> MessageBus:
-    """``MqttBus(url)`` for an ``mqtt://`` URL, a new :class:`InProcessBus` for ``None``."""
+    """``MqttBus(url)`` for an ``mqtt(s)://`` URL, a new :class:`InProcessBus` for
+    ``None``."""
     if url is None:
         return InProcessBus()
     return MqttBus(url, **kwargs)

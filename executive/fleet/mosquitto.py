@@ -1,20 +1,35 @@
-"""Start a private Mosquitto broker on a loopback port (tests, benchmarks, tools).
+"""Mosquitto for the fleet: a private broker (tests, benchmarks, tools) and its logins.
 
-:class:`MosquittoBroker` writes a minimal config (listener on 127.0.0.1, anonymous access,
-no persistence) into a folder, starts ``mosquitto -c`` and waits for the port; ``stop()``
-ends that process (and only it). ``restart()`` stops and starts it on the same port, for
-reconnection tests.
+:class:`MosquittoBroker` writes a minimal config (listener on 127.0.0.1, no persistence;
+anonymous access, or with :class:`BrokerLogins` only the fleet's users under an ACL) into
+a folder, starts ``mosquitto -c`` and waits for the port; ``stop()`` ends that process
+(and only it). ``restart()`` stops and starts it on the same port, for reconnection tests.
+
+:func:`write_fleet_logins` makes what a real Mosquitto needs to lock the fleet in: a user
+per robot (``<manufacturer>-<serial>``) that may publish only its own VDA 5050 topics and
+read only its own ``order`` and ``instantActions``, a server user for everything, a user
+for the door and elevator controllers; a hashed password file (``mosquitto_passwd``), the
+ACL file, and one credentials file per user (mode 0600) for ``--mqtt-credentials``.
 """
 
 from __future__ import annotations
 
+import getpass
+import os
+import secrets
 import shutil
 import socket
 import subprocess
 import time
+from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
-from executive.errors import NotBuiltError
+from executive.errors import NotBuiltError, UserError
+
+#: The users of :func:`write_fleet_logins` besides the robots.
+SERVER_USER = "ariadne-server"
+DEVICES_USER = "ariadne-devices"
 
 
 def free_port() -> int:
@@ -42,10 +57,78 @@ def mosquitto_binary() -> str | None:
         "/usr/sbin/mosquitto" if Path("/usr/sbin/mosquitto").exists() else None)
 
 
-class MosquittoBroker:
-    """A Mosquitto process of our own on ``127.0.0.1:port``."""
+@dataclass(frozen=True)
+class BrokerLogins:
+    """The files of :func:`write_fleet_logins`: the broker's password and ACL files and a
+    credentials file per user (username on line 1, password on line 2)."""
 
-    def __init__(self, folder: str | Path, *, port: int | None = None) -> None:
+    password_file: Path
+    acl_file: Path
+    credentials: dict[str, Path]
+
+
+def robot_user(manufacturer: str, serial: str) -> str:
+    """The broker user of a robot."""
+    return f"{manufacturer}-{serial}"
+
+
+def fleet_acl(robots: Iterable[tuple[str, str]], *, interface: str = "uagv",
+              major: str = "v2") -> str:
+    """A Mosquitto ACL for the server, the device controllers and ``robots`` (pairs of
+    manufacturer and serial): each robot writes only its own state, visualization,
+    connection and factsheet and reads only its own order and instantActions."""
+    lines = [f"user {SERVER_USER}", f"topic readwrite {interface}/#", "topic readwrite ariadne/#",
+             "", f"user {DEVICES_USER}", "topic read ariadne/v1/devices/+/+/command",
+             "topic write ariadne/v1/devices/+/+/state", ""]
+    for manufacturer, serial in robots:
+        for part in (manufacturer, serial):
+            if not part or any(c in part for c in "/#+ \n\r\t"):
+                raise UserError(f"robot {manufacturer!r}/{serial!r}: not a topic level")
+        base = f"{interface}/{major}/{manufacturer}/{serial}"
+        lines += [f"user {robot_user(manufacturer, serial)}"]
+        lines += [f"topic write {base}/{leaf}"
+                  for leaf in ("state", "visualization", "connection", "factsheet")]
+        lines += [f"topic read {base}/order", f"topic read {base}/instantActions",
+                  "topic write ariadne/v1/devices/+/+/command",
+                  "topic read ariadne/v1/devices/+/+/state", ""]
+    return "\n".join(lines)
+
+
+def write_fleet_logins(folder: str | Path, robots: Iterable[tuple[str, str]]) -> BrokerLogins:
+    """Make the broker logins of a fleet in ``folder`` (see the module docstring): random
+    passwords, hashed into ``passwords`` by ``mosquitto_passwd``, the ACL in ``acl``, and
+    ``<user>.credentials`` per user. NotBuiltError without ``mosquitto_passwd``."""
+    tool = shutil.which("mosquitto_passwd")
+    if tool is None:
+        raise NotBuiltError("mosquitto_passwd is not installed (run scripts/install-system-deps)")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    robots = list(robots)
+    users = [SERVER_USER, DEVICES_USER] + [robot_user(m, s) for m, s in robots]
+    password_file = folder / "passwords"
+    password_file.unlink(missing_ok=True)
+    credentials: dict[str, Path] = {}
+    for user in users:
+        password = secrets.token_urlsafe(18)
+        flags = ["-c"] if not password_file.exists() else []
+        subprocess.run([tool, "-b", *flags, str(password_file), user, password], check=True,
+                       capture_output=True)
+        path = folder / f"{user}.credentials"
+        path.touch(mode=0o600)
+        os.chmod(path, 0o600)
+        path.write_text(f"{user}\n{password}\n", encoding="utf-8")
+        credentials[user] = path
+    acl_file = folder / "acl"
+    acl_file.write_text(fleet_acl(robots), encoding="utf-8")
+    return BrokerLogins(password_file, acl_file, credentials)
+
+
+class MosquittoBroker:
+    """A Mosquitto process of our own on ``127.0.0.1:port`` (with ``logins``: only those
+    users, under their ACL)."""
+
+    def __init__(self, folder: str | Path, *, port: int | None = None,
+                 logins: BrokerLogins | None = None) -> None:
         binary = mosquitto_binary()
         if binary is None:
             raise NotBuiltError("mosquitto is not installed (run scripts/install-system-deps)")
@@ -54,8 +137,12 @@ class MosquittoBroker:
         self.folder.mkdir(parents=True, exist_ok=True)
         self.port = port or free_port()
         self.config = self.folder / "mosquitto.conf"
+        # run as root, mosquitto would become user "mosquitto", who cannot read our files
+        access = ("allow_anonymous true\n" if logins is None else
+                  f"allow_anonymous false\npassword_file {logins.password_file}\n"
+                  f"acl_file {logins.acl_file}\nuser {getpass.getuser()}\n")
         self.config.write_text(
-            f"listener {self.port} 127.0.0.1\nallow_anonymous true\npersistence false\n"
+            f"listener {self.port} 127.0.0.1\n{access}persistence false\n"
             "max_queued_messages 100000\nlog_dest stderr\nlog_type error\n", encoding="utf-8")
         self.process: subprocess.Popen[bytes] | None = None
 

@@ -32,7 +32,7 @@ import structlog
 
 from executive.datatypes import Job
 from executive.errors import UserError, escape_controls
-from executive.fleet.bus import InProcessBus, MessageBus, MqttBus
+from executive.fleet.bus import BrokerAuth, InProcessBus, MessageBus, MqttBus
 from executive.fleet.jobstore import JobStore
 from executive.fleet.missionserver import MissionServer, ServerPolicy
 from executive.fleet.schedules import ScheduleRunner
@@ -353,11 +353,13 @@ def serve(server: FleetServer, *, host: str = "127.0.0.1", port: int = 8080) -> 
         log.info("server_stopped", layer="fleet")
 
 
-def make_bus(broker: str | None, *, client_id: str | None = None) -> MessageBus:
-    """The in-process bus for ``None``, an :class:`MqttBus` for ``mqtt://host:port``."""
+def make_bus(broker: str | None, *, client_id: str | None = None,
+             auth: BrokerAuth | None = None) -> MessageBus:
+    """The in-process bus for ``None``, an :class:`MqttBus` for ``mqtt(s)://host:port``
+    (logged in with ``auth``)."""
     if broker is None:
         return InProcessBus()
-    return MqttBus(broker, client_id=client_id)
+    return MqttBus(broker, client_id=client_id, auth=auth)
 
 
 def new_token() -> str:

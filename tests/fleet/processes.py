@@ -15,8 +15,18 @@ from typing import Any
 
 import pytest
 
-from executive.fleet.bus import MqttBus, wait_until
-from executive.fleet.mosquitto import MosquittoBroker, free_port, mosquitto_binary, wait_for_port
+from executive.fleet.bus import BrokerAuth, MqttBus, wait_until
+from executive.fleet.mosquitto import (
+    DEVICES_USER,
+    SERVER_USER,
+    MosquittoBroker,
+    free_port,
+    mosquitto_binary,
+    robot_user,
+    wait_for_port,
+    write_fleet_logins,
+)
+from executive.fleet.vda5050 import DEFAULT_MANUFACTURER
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILDING = ROOT / "buildings" / "robobench"
@@ -36,9 +46,15 @@ def need_mosquitto() -> None:
 class Fleet:
     """The processes of the fleet and their log files."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, *, locked: tuple[str, ...] = ()) -> None:
+        """``locked``: serials of the robots the broker knows (``write_fleet_logins``):
+        then only they, the server, the devices and the monitor log in, each with its own
+        credentials file and ACL; empty: an open broker."""
         self.folder = folder
-        self.broker = MosquittoBroker(folder / "mosquitto").start()
+        self.logins = (write_fleet_logins(folder / "auth", [(DEFAULT_MANUFACTURER, s)
+                                                            for s in locked])
+                       if locked else None)
+        self.broker = MosquittoBroker(folder / "mosquitto", logins=self.logins).start()
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.db = folder / "jobs.db"
@@ -52,7 +68,8 @@ class Fleet:
         from executive.spatialdb import load_building
 
         self.building = load_building(BUILDING)
-        self.device_bus = MqttBus(self.broker.url, min_backoff_s=0.1, max_backoff_s=0.5)
+        self.device_bus = MqttBus(self.broker.url, min_backoff_s=0.1, max_backoff_s=0.5,
+                                  auth=self.auth(DEVICES_USER))
         self.devices = []
         catalog = load_catalog()
         for name in ("mqtt_door", "mqtt_elevator"):
@@ -62,9 +79,22 @@ class Fleet:
         self.device_bus.connect()
         for device in self.devices:
             device.start()
-        self.monitor = MqttBus(self.broker.url, min_backoff_s=0.1, max_backoff_s=0.5)
+        self.monitor = MqttBus(self.broker.url, min_backoff_s=0.1, max_backoff_s=0.5,
+                               auth=self.auth(SERVER_USER))
         self.monitor.subscribe("uagv/#", lambda t, p: self.messages.append((t, p)))
         self.monitor.connect()
+
+    def credentials(self, user: str) -> list[str]:
+        """``--mqtt-credentials FILE`` of ``user`` on a locked broker (nothing on an open one)."""
+        if self.logins is None:
+            return []
+        return ["--mqtt-credentials", str(self.logins.credentials[user])]
+
+    def auth(self, user: str) -> BrokerAuth | None:
+        """The login of ``user`` on a locked broker (``None`` on an open one)."""
+        if self.logins is None:
+            return None
+        return BrokerAuth.load(credentials=self.logins.credentials[user], environ={})
 
     def _spawn(self, name: str, *args: str) -> subprocess.Popen[bytes]:
         log = self.folder / f"{name}.{len(self.logs)}.log"
@@ -78,13 +108,14 @@ class Fleet:
         self.server = self._spawn("server", "server", "--db", str(self.db), "--port",
                                   str(self.port), "--broker", self.broker.url, "--token",
                                   TOKEN, "--building", str(BUILDING), "--robot-timeout-s",
-                                  "20", *extra)
+                                  "20", *self.credentials(SERVER_USER), *extra)
         assert wait_for_port(self.port, 60.0), "the server did not listen"
 
     def start_robot(self, serial: str, start: str, *extra: str) -> None:
         self.robots[serial] = self._spawn(
             serial, "robot", "--sim", "--serial", serial, "--broker", self.broker.url,
-            "--building", str(BUILDING), "--start", start, "--speed", SPEED, *extra)
+            "--building", str(BUILDING), "--start", start, "--speed", SPEED,
+            *self.credentials(robot_user(DEFAULT_MANUFACTURER, serial)), *extra)
         self.expected.add(serial)
 
     def kill(self, process: subprocess.Popen[bytes] | None) -> None:
