@@ -125,10 +125,12 @@ def write_fleet_logins(folder: str | Path, robots: Iterable[tuple[str, str]]) ->
 
 class MosquittoBroker:
     """A Mosquitto process of our own on ``127.0.0.1:port`` (with ``logins``: only those
-    users, under their ACL)."""
+    users, under their ACL; with ``tls`` = (CA, certificate, key) files: TLS only, at
+    ``mqtts://``)."""
 
     def __init__(self, folder: str | Path, *, port: int | None = None,
-                 logins: BrokerLogins | None = None) -> None:
+                 logins: BrokerLogins | None = None,
+                 tls: tuple[Path, Path, Path] | None = None) -> None:
         binary = mosquitto_binary()
         if binary is None:
             raise NotBuiltError("mosquitto is not installed (run scripts/install-system-deps)")
@@ -140,7 +142,12 @@ class MosquittoBroker:
         # run as root, mosquitto would become user "mosquitto", who cannot read our files
         access = ("allow_anonymous true\n" if logins is None else
                   f"allow_anonymous false\npassword_file {logins.password_file}\n"
-                  f"acl_file {logins.acl_file}\nuser {getpass.getuser()}\n")
+                  f"acl_file {logins.acl_file}\n")
+        self.tls = tls is not None
+        if tls is not None:
+            access += f"cafile {tls[0]}\ncertfile {tls[1]}\nkeyfile {tls[2]}\n"
+        if logins is not None or tls is not None:
+            access += f"user {getpass.getuser()}\n"
         self.config.write_text(
             f"listener {self.port} 127.0.0.1\n{access}persistence false\n"
             "max_queued_messages 100000\nlog_dest stderr\nlog_type error\n", encoding="utf-8")
@@ -148,8 +155,8 @@ class MosquittoBroker:
 
     @property
     def url(self) -> str:
-        """``mqtt://127.0.0.1:<port>``."""
-        return f"mqtt://127.0.0.1:{self.port}"
+        """``mqtt://127.0.0.1:<port>`` (``mqtts://`` with TLS)."""
+        return f"{'mqtts' if self.tls else 'mqtt'}://127.0.0.1:{self.port}"
 
     def start(self) -> MosquittoBroker:
         """Start the broker and wait for its port; RuntimeError if it does not come up."""
