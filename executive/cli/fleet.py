@@ -75,6 +75,10 @@ def server(
         "--mqtt-cert", help="Client certificate, for a broker that asks for one.")] = None,
     mqtt_key: Annotated[Path | None, typer.Option(
         "--mqtt-key", help="The client certificate's private key.")] = None,
+    admit: Annotated[list[str] | None, typer.Option(
+        "--admit", help="Send orders only to these robots, MANUFACTURER/SERIAL "
+                        "(repeatable; more through POST /api/robots/M/S/admit); default: "
+                        "every robot seen.")] = None,
 ) -> None:
     """Run the mission server: jobs in SQLite, HTTP API and web pages, dispatch over a bus."""
     from executive.fleet.server import FleetServer, make_bus, new_token, serve
@@ -99,14 +103,23 @@ def server(
 
         embedded = EmbeddedFleet(building=loaded, bus=bus, catalog=load_catalog(),
                                  library=library, count=3 if sim_robots is None else sim_robots)
+    admitted = None if admit is None else [_robot_id(text, "--admit") for text in admit]
     fleet = FleetServer(
         db=db, building=loaded, bus=bus, token=write_token, scheduler=scheduler,
         schedules=_schedules(schedules), timezone=timezone, grace_s=grace_s,
         robot_timeout_s=robot_timeout_s, library=library, delivery_mission=delivery_mission,
-        embedded=embedded)
+        embedded=embedded, admit=admitted)
     transport = f"mqtt {broker}" if broker else "in-process bus"
     typer.echo(f"ariadne server: http://{host}:{port}/ ({transport})", err=True)
     serve(fleet, host=host, port=port)
+
+
+def _robot_id(text: str, option: str) -> tuple[str, str]:
+    """``MANUFACTURER/SERIAL`` as a pair; UserError naming ``option`` otherwise."""
+    manufacturer, _, serial = text.partition("/")
+    if not manufacturer or not serial or "/" in serial:
+        raise UserError(f"{option} {text!r} is not MANUFACTURER/SERIAL")
+    return manufacturer, serial
 
 
 def _broker_auth(broker: str | None, credentials: Path | None, ca: Path | None,
@@ -280,13 +293,7 @@ def broker_logins(
     topics, one for the server and one for the door and elevator controllers."""
     from executive.fleet.mosquitto import write_fleet_logins
 
-    robots = []
-    for text in robot:
-        manufacturer, _, serial = text.partition("/")
-        if not manufacturer or not serial:
-            raise UserError(f"--robot {text!r} is not MANUFACTURER/SERIAL")
-        robots.append((manufacturer, serial))
-    logins = write_fleet_logins(folder, robots)
+    logins = write_fleet_logins(folder, [_robot_id(text, "--robot") for text in robot])
     typer.echo(f"password_file {logins.password_file}\nacl_file {logins.acl_file}")
     for user, path in sorted(logins.credentials.items()):
         typer.echo(f"{user}: --mqtt-credentials {path}")

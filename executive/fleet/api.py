@@ -408,6 +408,15 @@ def create_app(server: FleetServer) -> FastAPI:
     def robots() -> dict[str, Any]:
         return {"robots": server.missions.robot_list()}
 
+    @app.post("/api/robots/{manufacturer}/{serial}/admit",
+              summary="Let orders go to a robot (with --admit, only admitted robots get any)",
+              dependencies=[Depends(require_token)])
+    def admit_robot(manufacturer: Annotated[str, Path(min_length=1, max_length=MAX_NAME)],
+                    serial: Annotated[str, Path(min_length=1, max_length=MAX_NAME)]
+                    ) -> dict[str, Any]:
+        server.missions.admit(manufacturer, serial)
+        return {"manufacturer": manufacturer, "serial": serial, "admitted": True}
+
     @app.get("/api/robots/{serial}", summary="One robot")
     def robot(serial: str) -> dict[str, Any]:
         view = server.missions.robots.get(serial)

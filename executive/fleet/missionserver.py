@@ -103,6 +103,9 @@ class ServerPolicy:
     #: A robot is sent to a pickup at most this long before its window opens (it waits
     #: there for the window; the hard window is kept by the mission's ``wait_until``).
     early_s: float = 120.0
+    #: The robots the server may send orders to, as (manufacturer, serial); ``None``: every
+    #: robot it sees. Others are listed (``admitted: false``) until :meth:`admit`.
+    admit: frozenset[tuple[str, str]] | None = None
 
 
 class MissionServer:
@@ -144,6 +147,8 @@ class MissionServer:
         self.context = PlanningContext(building, self.graph)
         self.locator = CorridorLocator(building, penalty=lambda c: 0.0 if c.is_elevator else 1.0)
         self._header_clock = header_clock
+        self.admitted: set[tuple[str, str]] | None = (
+            None if self.policy.admit is None else set(self.policy.admit))
         #: Per robot: the header of what the server sends it (VDA 5050 2.1, 6.4: the
         #: header names the vehicle a message is for; ``headerId`` counts per topic).
         self._headers: dict[tuple[str, str], vda5050.HeaderFactory] = {}
@@ -855,9 +860,22 @@ class MissionServer:
 
     # ----------------------------------------------------------------- dispatch
 
+    def is_admitted(self, view: RobotView) -> bool:
+        """Whether orders may go to ``view``'s robot (see ``ServerPolicy.admit``)."""
+        return self.admitted is None or (view.manufacturer, view.serial) in self.admitted
+
+    def admit(self, manufacturer: str, serial: str) -> None:
+        """Let orders go to the robot ``manufacturer`` / ``serial`` from now on."""
+        with self._lock:
+            if self.admitted is not None:
+                self.admitted.add((manufacturer, serial))
+            self._due = True
+        log.info("robot_admitted", layer="fleet", robot=serial, manufacturer=manufacturer)
+
     def _available(self, view: RobotView) -> bool:
         s = view.state
-        return (view.connection == "ONLINE" and s is not None and s.x_m is not None
+        return (self.is_admitted(view) and view.connection == "ONLINE" and s is not None
+                and s.x_m is not None
                 and s.position_initialized and not s.fatal and not view.out_of_service
                 and (view.assignment is None or view.assignment.purpose == "park"))
 
@@ -892,7 +910,8 @@ class MissionServer:
         # The robots that could take a job now or once free: a lost one (its pose not
         # initialised) does not count, or a job that failed elsewhere waits for it all day.
         fleet = {v.serial for v in self.robots.values()
-                 if v.connection == "ONLINE" and v.state is not None and not v.fatal
+                 if self.is_admitted(v) and v.connection == "ONLINE" and v.state is not None
+                 and not v.fatal
                  and not v.out_of_service and v.state.position_initialized}
         free = sorted((v for v in self.robots.values() if self._available(v)),
                       key=lambda v: v.serial)
@@ -1204,8 +1223,8 @@ class MissionServer:
         sent = 0
         for view in sorted(self.robots.values(), key=lambda v: v.serial):
             state = view.state
-            if (view.connection != "ONLINE" or state is None or view.fatal
-                    or not view.runs_missions or view.assignment is not None
+            if (not self.is_admitted(view) or view.connection != "ONLINE" or state is None
+                    or view.fatal or not view.runs_missions or view.assignment is not None
                     or state.position_initialized or not state.position_reported
                     or view.last_position is None
                     or self.relocalize_retry_at.get(view.serial, 0.0) > now
@@ -1296,7 +1315,8 @@ class MissionServer:
     def robot_list(self) -> list[dict[str, Any]]:
         """Every known robot as JSON."""
         with self._lock:
-            return [v.as_json() for v in sorted(self.robots.values(), key=lambda v: v.serial)]
+            return [{**v.as_json(), "admitted": self.is_admitted(v)}
+                    for v in sorted(self.robots.values(), key=lambda v: v.serial)]
 
     def counts(self, kind: str = "delivery") -> dict[str, int]:
         """``submitted``, ``delivered``, ``late``, ``failed``, ``pending`` of the jobs of

@@ -133,6 +133,7 @@ class FleetServer:
         tick_s: float = 0.25,
         schedule_clock: Callable[[], datetime] | None = None,
         schedule_tick_s: float = 20.0,
+        admit: Sequence[tuple[str, str]] | None = None,
     ) -> None:
         if not token:
             raise UserError("the server needs a non-empty token")
@@ -149,7 +150,8 @@ class FleetServer:
             clock=self.clock, library=self.library, scheduler=scheduler,
             policy=ServerPolicy(robot_timeout_s=robot_timeout_s,
                                 delivery_mission=self.library.name_of(
-                                    self.library.resolve(delivery_mission))))
+                                    self.library.resolve(delivery_mission)),
+                                admit=None if admit is None else frozenset(admit)))
         self.missions.listeners.append(self.hub.publish)
         try:
             tz = ZoneInfo(timezone)

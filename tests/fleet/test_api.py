@@ -399,3 +399,19 @@ def test_sigterm_stops_the_server_with_a_live_stream_open(tmp_path):
         if process.poll() is None:
             process.kill()
             process.wait(timeout=10)
+
+
+def test_an_operator_admits_a_robot_with_the_token(tmp_path, building):  # type: ignore[no-untyped-def]
+    fleet = FleetServer(db=tmp_path / "jobs.db", building=building, bus=InProcessBus(),
+                        token=TOKEN, admit=[("ariadne", "r1")])
+    fleet.start()
+    try:
+        with TestClient(create_app(fleet)) as c:
+            assert c.post("/api/robots/acme/x7/admit").status_code == 401
+            r = c.post("/api/robots/acme/x7/admit", headers=AUTH)
+            assert r.status_code == 200 and r.json()["admitted"] is True
+            assert ("acme", "x7") in (fleet.missions.admitted or set())
+            assert c.post("/api/robots/acme/" + "x" * 300 + "/admit",
+                          headers=AUTH).status_code == 422
+    finally:
+        fleet.stop()

@@ -225,3 +225,37 @@ def test_plain_order_ids_count_attempts_per_job_not_per_robot(building, tmp_path
         assert server._orders_sent(sent[1].rsplit(".", 1)[0]) == 1
     finally:
         hub.close()
+
+
+def test_with_an_allow_list_only_admitted_robots_get_orders(building, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``ServerPolicy.admit``: a robot the list does not name (``evil``) is listed but
+    never sent an order, not even to park; once admitted it works."""
+    from executive.fleet.missionserver import MissionServer, ServerPolicy
+
+    hub = FleetHub(building, tmp_path)
+    try:
+        server = MissionServer(store=hub.store, bus=hub.hub.client(), building=building,
+                               catalog=hub.catalog, clock=hub.clock, library=hub.library,
+                               policy=ServerPolicy(admit=frozenset({("ariadne", "r1")})))
+        server.bus.connect()
+        server.start()
+        client, header = _robot(hub, "evil")
+        _position(client, header)
+        orders: list[str] = []
+        hub.hub.subscribe("uagv/v2/ariadne/evil/order", lambda t, p: orders.append(t))
+        server.tick()
+        server.submit_job(pickup="post", delivery="C1-T12")
+        for _ in range(5):
+            hub.clock.advance(server.policy.check_every_s + 0.1)
+            _position(client, header)
+            server.tick()
+        [listed] = server.robot_list()
+        assert listed["serial"] == "evil" and listed["admitted"] is False
+        assert orders == []
+        server.admit("ariadne", "evil")
+        hub.clock.advance(server.policy.check_every_s + 0.1)
+        _position(client, header)
+        server.tick()
+        assert orders and server.robot_list()[0]["admitted"] is True
+    finally:
+        hub.close()
