@@ -33,6 +33,7 @@ from fastapi import Depends, FastAPI, Header, HTTPException, Path, Query, Reques
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, StreamingResponse
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from jinja2 import Environment, PackageLoader, select_autoescape
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
@@ -284,6 +285,35 @@ def bearer_problem(authorization: str | None, token: str) -> str | None:
     return None
 
 
+#: The bearer scheme of the write endpoints, as the OpenAPI document declares it.
+BEARER = HTTPBearer(auto_error=False, scheme_name="bearer",
+                    description="The server's write token (--token or $ARIADNE_TOKEN).")
+
+
+class ErrorMessage(BaseModel):
+    """A refusal: what was wrong, in words."""
+
+    detail: str
+
+
+_ERROR_TEXT = {401: "No or a wrong bearer token", 404: "Not found",
+               409: "Too late for that (e.g. the job is already being delivered)",
+               422: "The request is invalid (``detail``: what and where)"}
+
+
+def _errors(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """The OpenAPI ``responses`` of the error ``codes`` a route answers with."""
+    return {code: ({"description": _ERROR_TEXT[code]} if code == 422 else
+                   {"model": ErrorMessage, "description": _ERROR_TEXT[code]})
+            for code in codes}
+
+
+def _refused(error: UserError) -> HTTPException:
+    """A 422 for a value the server refused, shaped like a validation error (the
+    document's ``HTTPValidationError``: a list of ``loc``, ``msg``, ``type``)."""
+    return HTTPException(422, [{"loc": ["body"], "msg": str(error), "type": "value_error"}])
+
+
 def create_app(server: FleetServer) -> FastAPI:
     """The FastAPI application of ``server``."""
     app = FastAPI(title="Ariadne mission server", version=__version__,
@@ -296,9 +326,10 @@ def create_app(server: FleetServer) -> FastAPI:
     app.add_exception_handler(RequestValidationError, _invalid_request)
     app.add_exception_handler(StarletteHTTPException, _http_error)
 
-    def require_token(request: Request,
-                      authorization: Annotated[str | None, Header()] = None) -> None:
-        problem = bearer_problem(authorization, server.token)
+    def require_token(request: Request, _: Annotated[
+            HTTPAuthorizationCredentials | None, Depends(BEARER)] = None) -> None:
+        # the header as sent (the scheme name in any case, RFC 7235); BEARER declares it
+        problem = bearer_problem(request.headers.get("authorization"), server.token)
         if problem is not None:
             request.state.refused_reason = problem
             raise HTTPException(401, "a write needs 'Authorization: Bearer <token>'",
@@ -330,7 +361,7 @@ def create_app(server: FleetServer) -> FastAPI:
     # ----------------------------------------------------------------- jobs
 
     @app.post("/api/jobs", status_code=201, summary="Submit a job",
-              dependencies=[Depends(require_token)])
+              dependencies=[Depends(require_token)], responses=_errors(401, 422))
     def submit_job(request: JobRequest, response: Response,
                    idempotency_key: Annotated[str | None, Header(max_length=200)] = None
                    ) -> dict[str, Any]:
@@ -342,13 +373,13 @@ def create_app(server: FleetServer) -> FastAPI:
                 priority=request.priority, payload_kg=request.payload_kg,
                 source=request.source, idempotency_key=idempotency_key)
         except UserError as error:
-            raise HTTPException(422, str(error)) from None
+            raise _refused(error) from None
         if not created:
             response.status_code = 200
         return server.store.record(job.id)
 
     @app.post("/api/missions", status_code=201, summary="Request a mission run",
-              dependencies=[Depends(require_token)])
+              dependencies=[Depends(require_token)], responses=_errors(401, 422))
     def submit_mission(request: MissionRequest, response: Response,
                        idempotency_key: Annotated[str | None, Header(max_length=200)] = None
                        ) -> dict[str, Any]:
@@ -357,7 +388,7 @@ def create_app(server: FleetServer) -> FastAPI:
                                                  priority=request.priority,
                                                  idempotency_key=idempotency_key)
         except UserError as error:
-            raise HTTPException(422, str(error)) from None
+            raise _refused(error) from None
         if not created:
             response.status_code = 200
         return server.store.record(job.id)
@@ -382,7 +413,8 @@ def create_app(server: FleetServer) -> FastAPI:
         return {"jobs": server.store.records(state, limit=limit, offset=offset),
                 "counts": server.store.counts()}
 
-    @app.get("/api/jobs/{job_id}", summary="One job with its history")
+    @app.get("/api/jobs/{job_id}", summary="One job with its history",
+             responses=_errors(404))
     def get_job(job_id: str) -> dict[str, Any]:
         try:
             return server.store.record(job_id)
@@ -390,7 +422,7 @@ def create_app(server: FleetServer) -> FastAPI:
             raise HTTPException(404, f"no job {job_id!r}") from None
 
     @app.post("/api/jobs/{job_id}/cancel", summary="Cancel a job",
-              dependencies=[Depends(require_token)])
+              dependencies=[Depends(require_token)], responses=_errors(401, 404, 409))
     def cancel_job(job_id: str) -> dict[str, Any]:
         try:
             server.store.get(job_id)
@@ -410,14 +442,14 @@ def create_app(server: FleetServer) -> FastAPI:
 
     @app.post("/api/robots/{manufacturer}/{serial}/admit",
               summary="Let orders go to a robot (with --admit, only admitted robots get any)",
-              dependencies=[Depends(require_token)])
+              dependencies=[Depends(require_token)], responses=_errors(401))
     def admit_robot(manufacturer: Annotated[str, Path(min_length=1, max_length=MAX_NAME)],
                     serial: Annotated[str, Path(min_length=1, max_length=MAX_NAME)]
                     ) -> dict[str, Any]:
         server.missions.admit(manufacturer, serial)
         return {"manufacturer": manufacturer, "serial": serial, "admitted": True}
 
-    @app.get("/api/robots/{serial}", summary="One robot")
+    @app.get("/api/robots/{serial}", summary="One robot", responses=_errors(404))
     def robot(serial: str) -> dict[str, Any]:
         view = server.missions.robots.get(serial)
         if view is None:

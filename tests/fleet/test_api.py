@@ -73,7 +73,7 @@ def test_idempotency_key(client):
 def test_bad_places_and_windows_are_refused_with_a_reason(client):
     r = client.post("/api/jobs", json={"pickup": "nowhere", "delivery": "C2-T12"},
                     headers=AUTH)
-    assert r.status_code == 422 and "nowhere" in r.json()["detail"]
+    assert r.status_code == 422 and "nowhere" in r.json()["detail"][0]["msg"]
     r = client.post("/api/jobs", json={"pickup": "post", "delivery": "C2-T12",
                                        "delivery_window": ["10:00", "09:00"]}, headers=AUTH)
     assert r.status_code == 422
@@ -415,3 +415,33 @@ def test_an_operator_admits_a_robot_with_the_token(tmp_path, building):  # type:
                           headers=AUTH).status_code == 422
     finally:
         fleet.stop()
+
+
+def test_the_openapi_document_is_valid_and_declares_security_and_errors(client):  # type: ignore[no-untyped-def]
+    """OpenAPI 3.1 as the validator reads it; the bearer scheme on every write; the error
+    responses each route answers with; a refused value's 422 shaped as the document says."""
+    from openapi_spec_validator import validate
+
+    doc = client.get("/openapi.json").json()
+    validate(doc)
+    assert doc["components"]["securitySchemes"]["bearer"] == {
+        "type": "http", "scheme": "bearer",
+        "description": "The server's write token (--token or $ARIADNE_TOKEN)."}
+    for path, operations in doc["paths"].items():
+        for method, operation in operations.items():
+            written = method != "get"
+            assert (operation.get("security") == [{"bearer": []}]) == written, (method, path)
+            if written:
+                assert "401" in operation["responses"], (method, path)
+    assert {"401", "404", "409"} <= set(doc["paths"]["/api/jobs/{job_id}/cancel"]["post"][
+        "responses"])
+    assert "404" in doc["paths"]["/api/jobs/{job_id}"]["get"]["responses"]
+    r = client.post("/api/jobs", json={"pickup": "nowhere", "delivery": "C2-T12"},
+                    headers=AUTH)
+    schema = doc["components"]["schemas"]["ValidationError"]
+    import jsonschema
+
+    for entry in r.json()["detail"]:
+        jsonschema.validate(entry, schema)
+    missing = client.get("/api/jobs/NOPE")
+    assert missing.status_code == 404 and isinstance(missing.json()["detail"], str)

@@ -27,9 +27,11 @@
       result.textContent = "Job " + data.id + " submitted (" + data.state + ")";
       result.dataset.job = data.id;
     } else {
-      // a 422 of the field checks lists pydantic's errors; others carry one line
+      // a 422 lists its errors (a field's, or the server's about the whole request);
+      // others carry one line
+      const where = (e) => (e.loc || []).slice(1).join(".");
       const detail = Array.isArray(data.detail)
-        ? data.detail.map((e) => (e.loc || []).slice(1).join(".") + ": " + e.msg).join("; ")
+        ? data.detail.map((e) => (where(e) ? where(e) + ": " : "") + e.msg).join("; ")
         : data.detail;
       result.textContent = "Refused: " + (detail || response.status);
     }
