@@ -492,8 +492,12 @@ def create_app(server: FleetServer) -> FastAPI:
 
     @app.get("/api/health", summary="Liveness")
     def health() -> dict[str, Any]:
+        bus = server.bus
         return {"ok": True, "jobs": len(server.store), "robots": len(server.missions.robots),
-                "stream_clients": server.hub.clients}
+                "stream_clients": server.hub.clients,
+                # robots' messages dropped: undecodable on the bus, or not standard
+                "dropped_messages": bus.dropped + server.missions.dropped_messages,
+                "callback_failures": bus.callback_failures}
 
     # ----------------------------------------------------------------- live stream
 

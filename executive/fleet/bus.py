@@ -115,11 +115,14 @@ def decode_payload(topic: str, raw: bytes | str) -> dict[str, Any] | None:
     return value
 
 
-def _deliver(callback: Callback, topic: str, payload: dict[str, Any]) -> None:
+def _deliver(callback: Callback, topic: str, payload: dict[str, Any]) -> bool:
+    """Call ``callback``; False (logged as ``callback_failed``) if it raised."""
     try:
         callback(topic, payload)
     except Exception as error:  # a subscriber's bug must not kill the transport
         log.error("callback_failed", layer="fleet", topic=topic, error=type(error).__name__)
+        return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -132,7 +135,23 @@ class Will:
 
 
 class MessageBus(abc.ABC):
-    """Publish/subscribe of JSON objects on MQTT-style topics."""
+    """Publish/subscribe of JSON objects on MQTT-style topics.
+
+    ``dropped`` counts the messages this client received and dropped undecoded (not a JSON
+    object, too large, too deep), ``callback_failures`` the callbacks that raised; both
+    for ``/api/health``.
+    """
+
+    dropped: int = 0
+    callback_failures: int = 0
+
+    def _received(self, callback: Callback, topic: str, raw: bytes | str) -> None:
+        """Decode ``raw`` and hand it to ``callback``, counting what goes wrong."""
+        payload = decode_payload(topic, raw)
+        if payload is None:
+            self.dropped += 1
+        elif not _deliver(callback, topic, payload):
+            self.callback_failures += 1
 
     @abc.abstractmethod
     def connect(self) -> None:
@@ -208,13 +227,9 @@ class InProcessBus(MessageBus):
         with self._lock:
             if retain:
                 self._retained[topic] = text if isinstance(text, str) else text.decode()
-            targets = [(p, cb) for p, cb, _ in self._subs if topic_matches(p, topic)]
-        if not targets:
-            return
-        for _, callback in targets:
-            payload = decode_payload(topic, text)  # each subscriber gets its own copy
-            if payload is not None:
-                _deliver(callback, topic, payload)
+            targets = [(cb, c) for p, cb, c in self._subs if topic_matches(p, topic)]
+        for callback, client in targets:
+            client._received(callback, topic, text)  # each subscriber gets its own copy
 
     def subscribe(self, pattern: str, callback: Callback) -> None:
         """Subscribe; retained messages matching ``pattern`` are delivered at once."""
@@ -223,9 +238,7 @@ class InProcessBus(MessageBus):
             hub._subs.append((pattern, callback, self))
             retained = [(t, v) for t, v in hub._retained.items() if topic_matches(pattern, t)]
         for topic, text in retained:
-            payload = decode_payload(topic, text)
-            if payload is not None:
-                _deliver(callback, topic, payload)
+            self._received(callback, topic, text)
 
     def set_will(self, topic: str, payload: dict[str, Any], *, retain: bool = False) -> None:
         """Set the last will published by :meth:`drop`."""
@@ -467,13 +480,16 @@ class MqttBus(MessageBus):
             payload = decode_payload(topic, message.payload)
         except Exception as error:  # whatever a message holds, the bus thread goes on
             log.warning("message_dropped", layer="fleet", reason=type(error).__name__)
+            self.dropped += 1
             return
         if payload is None:
+            self.dropped += 1
             return
         with self._lock:
             targets = [cb for p, cb in self._subs if topic_matches(p, topic)]
         for callback in targets:
-            _deliver(callback, topic, payload)
+            if not _deliver(callback, topic, payload):
+                self.callback_failures += 1
 
 
 def open_bus(url: str | None, **kwargs: Any) -> MessageBus:

@@ -46,7 +46,7 @@ import contextlib
 import math
 import threading
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -147,6 +147,8 @@ class MissionServer:
         self.context = PlanningContext(building, self.graph)
         self.locator = CorridorLocator(building, penalty=lambda c: 0.0 if c.is_elevator else 1.0)
         self._header_clock = header_clock
+        #: Robots' messages dropped as not standard or spoofed (see :meth:`_drop`).
+        self.dropped_messages = 0
         self.admitted: set[tuple[str, str]] | None = (
             None if self.policy.admit is None else set(self.policy.admit))
         #: Per robot: the header of what the server sends it (VDA 5050 2.1, 6.4: the
@@ -389,12 +391,26 @@ class MissionServer:
             log.info("robot_seen", layer="fleet", robot=serial)
         return view
 
+    def _drop(self, topic: str, error: Exception) -> None:
+        """A robot's message that breaks the standard: logged, counted, dropped."""
+        self.dropped_messages += 1
+        log.warning("message_dropped", layer="fleet", topic=topic, reason=str(error))
+
+    @staticmethod
+    def _addressed(topic: str, payload: Mapping[str, Any]) -> None:
+        """MessageError unless the header names the robot the topic does (a message on
+        ``…/ariadne/r1/state`` saying it is ``evil`` is spoofed)."""
+        address = vda5050.parse_topic(topic)
+        if (payload.get("manufacturer"), payload.get("serialNumber")) != (
+                address.manufacturer, address.serial):
+            raise vda5050.MessageError("manufacturer / serialNumber: not the topic's")
+
     def _on_factsheet(self, topic: str, payload: dict[str, Any]) -> None:
         try:
-            vda5050.parse_topic(topic)
             vda5050.validate("factsheet", payload)
+            self._addressed(topic, payload)
         except vda5050.MessageError as error:
-            log.warning("message_dropped", layer="fleet", topic=topic, reason=str(error))
+            self._drop(topic, error)
             return
         with self._lock:
             view = self._robot(payload["serialNumber"], payload["manufacturer"])
@@ -403,10 +419,10 @@ class MissionServer:
 
     def _on_connection(self, topic: str, payload: dict[str, Any]) -> None:
         try:
-            vda5050.parse_topic(topic)
             serial, state = vda5050.parse_connection(payload)
+            self._addressed(topic, payload)
         except vda5050.MessageError as error:
-            log.warning("message_dropped", layer="fleet", topic=topic, reason=str(error))
+            self._drop(topic, error)
             return
         with self._lock:
             view = self._robot(serial, payload["manufacturer"])
@@ -421,10 +437,10 @@ class MissionServer:
 
     def _on_state(self, topic: str, payload: dict[str, Any]) -> None:
         try:
-            vda5050.parse_topic(topic)
             state = vda5050.parse_state(payload)
+            self._addressed(topic, payload)
         except vda5050.MessageError as error:
-            log.warning("message_dropped", layer="fleet", topic=topic, reason=str(error))
+            self._drop(topic, error)
             return
         with self._lock:
             view = self._robot(state.serial, state.manufacturer)

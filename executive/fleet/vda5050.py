@@ -563,8 +563,10 @@ class _Object(_Spec):
 
 _STR, _INT, _NUM, _BOOL = _Type("string"), _Type("integer"), _Type("number"), _Type("boolean")
 _UINT = _Type("integer", minimum=0)
+_UINT32 = _Type("integer", minimum=0, maximum=2**32 - 1)
 _PI = 3.14159265359
-_HEADER: dict[str, _Spec] = {"headerId": _INT, "timestamp": _DateTime(), "version": _STR,
+# headerId is a uint32 in the document (2.1, 6.4), although most schemas allow any integer
+_HEADER: dict[str, _Spec] = {"headerId": _UINT32, "timestamp": _DateTime(), "version": _STR,
                              "manufacturer": _STR, "serialNumber": _STR}
 _HEADER_REQUIRED = tuple(_HEADER)
 _ACTION = _Object({

@@ -445,3 +445,14 @@ def test_the_openapi_document_is_valid_and_declares_security_and_errors(client):
         jsonschema.validate(entry, schema)
     missing = client.get("/api/jobs/NOPE")
     assert missing.status_code == 404 and isinstance(missing.json()["detail"], str)
+
+
+def test_health_counts_the_robots_messages_it_dropped(server, client):  # type: ignore[no-untyped-def]
+    before = client.get("/api/health").json()
+    sender = server.bus.client()
+    sender.connect()
+    sender.publish_raw("uagv/v2/ariadne/r1/state", b"[" * 1000)  # undecodable
+    sender.publish("uagv/v2/ariadne/r1/state", {"headerId": 1})  # not a state
+    after = client.get("/api/health").json()
+    assert after["dropped_messages"] - before["dropped_messages"] == 2
+    assert after["callback_failures"] == 0 and after["ok"] is True
