@@ -9,6 +9,10 @@ its default durability, HTTP with uvicorn) in this process, an SSE client on
    is kept by (serial, headerId); the SSE client stamps each robot event it receives.
    ``state_to_view_p99_ms`` is the 99th percentile of publish-to-SSE latency (target
    < 200 ms); a state that never reaches the stream counts as 10 s.
+   The same phase runs again on a locked broker (TLS with a throw-away CA, a login per
+   robot and for the server, the ACL of ``write_fleet_logins``): ``auth_overhead_pct``
+   is how much higher its p99 is (target <= 20 %; ``state_to_view_p99_locked_ms`` beside
+   it).
 2. The robots go OFFLINE; then 10,000 (quick 500) jobs are POSTed to ``/api/jobs`` by 4
    client threads with idempotency keys. ``jobs_submitted`` counts the 201 answers;
    ``jobs_lost`` the accepted jobs missing when the database is reopened after the server
@@ -19,11 +23,13 @@ Bounded: every phase has a deadline; the broker is ours and stopped at the end.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import tempfile
 import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -73,55 +79,92 @@ class FleetBenchmark(Benchmark):
     name: ClassVar[str] = "fleet"
 
     def run(self, *, quick: bool = False) -> dict[str, float]:
-        """Return ``robots``, ``state_to_view_p99_ms``, ``jobs_submitted``, ``jobs_lost``."""
-        import uvicorn
-
-        from executive.fleet import vda5050
-        from executive.fleet.api import create_app
-        from executive.fleet.bus import MqttBus
+        """Return ``robots``, ``state_to_view_p99_ms``, ``state_to_view_p99_locked_ms``,
+        ``auth_overhead_pct``, ``jobs_submitted``, ``jobs_lost``."""
         from executive.fleet.jobstore import JobStore
-        from executive.fleet.mosquitto import MosquittoBroker, free_port, wait_for_port
-        from executive.fleet.server import FleetServer
         from executive.spatialdb import load_building
 
         robots, seconds, jobs = (10, 3.0, 500) if quick else (100, 10.0, 10_000)
         building = load_building(Path(__file__).resolve().parents[2] / "buildings" / "robobench")
-        with tempfile.TemporaryDirectory(prefix="ariadne-fleet-bench-") as folder:
-            broker = MosquittoBroker(Path(folder) / "broker").start()
-            db = Path(folder) / "jobs.db"
-            token = "bench-token"
-            server = FleetServer(db=db, building=building,
-                                 bus=MqttBus(broker.url, client_id="bench-server"),
-                                 token=token, robot_timeout_s=3600.0)
-            port = free_port()
-            http = uvicorn.Server(uvicorn.Config(create_app(server), host="127.0.0.1",
-                                                 port=port, log_level="warning",
-                                                 access_log=False, lifespan="off"))
-            web = threading.Thread(target=http.run, name="bench-http", daemon=True)
-            try:
-                server.start()
-                web.start()
-                if not wait_for_port(port, 20.0):
-                    raise RuntimeError("the server's HTTP port did not open")
-                base = f"http://127.0.0.1:{port}"
-                p99 = self._states(base, broker.url, robots, seconds, vda5050, MqttBus)
-                submitted, accepted_ids = self._jobs(base, token, jobs, building)
-            finally:
-                http.should_exit = True
-                web.join(timeout=10)
-                server.stop()
-                broker.stop()
-            store = JobStore(db)
+        with tempfile.TemporaryDirectory(prefix="ariadne-fleet-bench-") as tmp:
+            folder = Path(tmp)
+            with self._fleet(folder / "open", building) as (base, url, _server, _auth):
+                p99 = self._states(base, url, robots, seconds, lambda serial: None)
+                submitted, accepted_ids = self._jobs(base, "bench-token", jobs, building)
+            serials = [f"load{i:03d}" for i in range(robots)]
+            with self._fleet(folder / "locked", building, locked=serials) as (
+                    base, url, _server, auth):
+                p99_locked = self._states(base, url, robots, seconds, auth)
+            store = JobStore(folder / "open" / "jobs.db")
             present = {j.id for j in store.jobs()}
             store.close()
         lost = len(accepted_ids - present)
         return {"robots": float(robots), "state_to_view_p99_ms": round(p99, 2),
+                "state_to_view_p99_locked_ms": round(p99_locked, 2),
+                "auth_overhead_pct": round(100.0 * (p99_locked - p99) / p99, 1),
                 "jobs_submitted": float(submitted), "jobs_lost": float(lost)}
+
+    @contextlib.contextmanager
+    def _fleet(self, folder: Path, building: Any, *, locked: list[str] | None = None
+               ) -> Iterator[tuple[str, str, Any, Callable[[str], Any]]]:
+        """A broker (``locked``: TLS, logins for these serials and an ACL), the server on
+        it with HTTP; yields (HTTP base, broker URL, server, the login of a serial)."""
+        import uvicorn
+
+        from executive.fleet.api import create_app
+        from executive.fleet.bus import BrokerAuth, MqttBus
+        from executive.fleet.mosquitto import (
+            SERVER_USER,
+            MosquittoBroker,
+            free_port,
+            make_test_certificates,
+            robot_user,
+            wait_for_port,
+            write_fleet_logins,
+        )
+        from executive.fleet.server import FleetServer
+
+        logins = tls = None
+        if locked is not None:
+            logins = write_fleet_logins(folder / "auth", [("bench", s) for s in locked])
+            tls = make_test_certificates(folder / "certs")
+
+        def auth(user: str) -> Any:
+            if logins is None or tls is None:
+                return None
+            return BrokerAuth.load(credentials=logins.credentials[user], ca_file=tls[0],
+                                   environ={})
+
+        broker = MosquittoBroker(folder / "broker", logins=logins, tls=tls).start()
+        server = FleetServer(db=folder / "jobs.db", building=building,
+                             bus=MqttBus(broker.url, client_id="bench-server",
+                                         auth=auth(SERVER_USER)),
+                             token="bench-token", robot_timeout_s=3600.0)
+        port = free_port()
+        http = uvicorn.Server(uvicorn.Config(create_app(server), host="127.0.0.1", port=port,
+                                             log_level="warning", access_log=False,
+                                             lifespan="off"))
+        web = threading.Thread(target=http.run, name="bench-http", daemon=True)
+        try:
+            server.start()
+            web.start()
+            if not wait_for_port(port, 20.0):
+                raise RuntimeError("the server's HTTP port did not open")
+            yield (f"http://127.0.0.1:{port}", broker.url, server,
+                   lambda serial: auth(robot_user("bench", serial)))
+        finally:
+            http.should_exit = True
+            web.join(timeout=10)
+            server.stop()
+            broker.stop()
 
     # ----------------------------------------------------------------- phase 1
 
-    def _states(self, base: str, url: str, robots: int, seconds: float, vda5050: Any,
-                mqtt_bus: Any) -> float:
+    def _states(self, base: str, url: str, robots: int, seconds: float,
+                login: Callable[[str], Any]) -> float:
+        from executive.fleet import vda5050
+        from executive.fleet.bus import MqttBus
+
         recorder = _SseRecorder(base + "/api/stream")
         recorder.start()
         recorder.ready.wait(10.0)
@@ -129,7 +172,7 @@ class FleetBenchmark(Benchmark):
         headers = []
         for i in range(robots):
             serial = f"load{i:03d}"
-            bus = mqtt_bus(url, client_id=f"bench-{serial}")
+            bus = MqttBus(url, client_id=f"bench-{serial}", auth=login(serial))
             header = vda5050.HeaderFactory(manufacturer="bench", serial=serial)
             bus.set_will(header.topic("connection"),
                          vda5050.build_connection(header, "CONNECTIONBROKEN"))

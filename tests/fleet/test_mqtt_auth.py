@@ -5,6 +5,7 @@ the command line or the log."""
 from __future__ import annotations
 
 import os
+import shutil
 import stat
 import threading
 from pathlib import Path
@@ -26,6 +27,7 @@ from executive.fleet.bus import (
 from executive.fleet.mosquitto import (
     SERVER_USER,
     MosquittoBroker,
+    make_test_certificates,
     mosquitto_binary,
     robot_user,
     write_fleet_logins,
@@ -156,34 +158,14 @@ def test_broker_logins_writes_what_mosquitto_and_the_robots_need(tmp_path) -> No
     assert bad.returncode == 2 and "MANUFACTURER/SERIAL" in bad.stderr
 
 
-def _certificates(folder: Path) -> tuple[Path, Path, Path]:
-    """A CA and a broker certificate for 127.0.0.1 signed by it (openssl)."""
-    import shutil
-    import subprocess
-
-    if shutil.which("openssl") is None:
-        pytest.skip("openssl is not installed")
-    ca_key, ca, key, csr, cert = (folder / n for n in ("ca.key", "ca.pem", "broker.key",
-                                                      "broker.csr", "broker.pem"))
-    ext = folder / "san.ext"
-    ext.write_text("subjectAltName=IP:127.0.0.1\n", encoding="utf-8")
-    for command in (
-            ["req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", ca_key, "-out", ca,
-             "-days", "2", "-subj", "/CN=ariadne test CA"],
-            ["req", "-newkey", "rsa:2048", "-nodes", "-keyout", key, "-out", csr,
-             "-subj", "/CN=127.0.0.1"],
-            ["x509", "-req", "-in", csr, "-CA", ca, "-CAkey", ca_key, "-CAcreateserial",
-             "-out", cert, "-days", "2", "-extfile", ext]):
-        subprocess.run(["openssl", *map(str, command)], check=True, capture_output=True)
-    return ca, cert, key
-
-
 def test_tls_with_the_fleets_ca_and_a_login(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """``mqtts://`` verifies the broker against ``--mqtt-ca``; without the CA the
     certificate is refused, and the login still applies."""
     if mosquitto_binary() is None:
         pytest.skip("mosquitto is not installed: run scripts/install-system-deps")
-    ca, cert, key = _certificates(tmp_path)
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is not installed")
+    ca, cert, key = make_test_certificates(tmp_path / "certs")
     logins = write_fleet_logins(tmp_path / "auth", [("ariadne", "r1")])
     credentials = logins.credentials[robot_user("ariadne", "r1")]
     with MosquittoBroker(tmp_path / "broker", logins=logins, tls=(ca, cert, key)) as broker:
