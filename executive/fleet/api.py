@@ -222,7 +222,8 @@ def _window(window: tuple[str, str] | None) -> tuple[float, float]:
 def _json_safe(value: Any, *, chars: int = ECHO_CHARS, depth: int = 0) -> Any:
     """``value`` as strict UTF-8 JSON can carry it, for an error answer: non-finite
     numbers as text, lone surrogates escaped, strings clipped to ``chars``, containers cut
-    at 3 levels and 20 items, anything else as its (clipped) text."""
+    at 3 levels and 20 items (``chars`` applies inside them too), anything else as its
+    (clipped) text."""
     if value is None or isinstance(value, bool):
         return value
     if isinstance(value, int):
@@ -235,10 +236,10 @@ def _json_safe(value: Any, *, chars: int = ECHO_CHARS, depth: int = 0) -> Any:
     if depth >= 3:
         return "..."
     if isinstance(value, dict):
-        return {str(_json_safe(str(k))): _json_safe(v, depth=depth + 1)
+        return {str(_json_safe(str(k))): _json_safe(v, chars=chars, depth=depth + 1)
                 for k, v in list(value.items())[:20]}
     if isinstance(value, list | tuple):
-        return [_json_safe(v, depth=depth + 1) for v in list(value)[:20]]
+        return [_json_safe(v, chars=chars, depth=depth + 1) for v in list(value)[:20]]
     return _json_safe(str(value), chars=chars)
 
 

@@ -47,10 +47,11 @@ def test_a_mission_request_naming_an_unknown_person_is_refused(fleet):  # type: 
     r = fleet.post("/api/missions", {"mission": "parcel.yaml",
                                      "parameters": {"recipient": "Nobody, Nemo"}}, "bad-1")
     assert r.status_code == 422
-    detail = r.json()["detail"]
-    assert "recipient" in detail and "Nobody, Nemo" in detail and "\n" not in detail
+    [refusal] = r.json()["detail"]  # the document's ValidationError shape
+    message = refusal["msg"]
+    assert "recipient" in message and "Nobody, Nemo" in message and "\n" not in message
     r = fleet.post("/api/missions", {"mission": "no_such.yaml", "parameters": {}}, "bad-2")
-    assert r.status_code == 422 and "no_such.yaml" in r.json()["detail"]
+    assert r.status_code == 422 and "no_such.yaml" in r.json()["detail"][0]["msg"]
 
 
 def test_the_parcel_mission_runs_through_the_server_with_the_other_elevator(fleet, vda_schema):  # type: ignore[no-untyped-def]
