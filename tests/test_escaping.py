@@ -266,3 +266,14 @@ def test_export_files_stay_in_their_folder(name: str, tmp_path: Path) -> None:
             assert re.fullmatch(r"[\w.-]+", written.name, flags=re.ASCII), written.name
             assert not written.name.startswith(".")
     assert not (tmp_path / "outside").exists()
+
+
+def test_a_tab_quoted_from_a_building_file_is_escaped(tmp_path: Path) -> None:
+    """The building fuzz found ``<\\tBuilding>``: the message quoted the tab raw (a tab is
+    kept by ``escape_controls``, which the line-per-problem contract does not allow)."""
+    sdb = tmp_path / "tab.sdb"
+    sdb.write_text("<\tBuilding>\n", encoding="utf-8")
+    done = run_ariadne("building", "check", str(sdb))
+    assert done.returncode == 2
+    [line] = done.stderr.strip().splitlines()
+    assert "<\\x09Building>" in line and "\t" not in line

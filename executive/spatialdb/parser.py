@@ -253,7 +253,9 @@ class _Parser:
         self.data_lines: dict[str, int] = {}
 
     def error(self, message: str, line: int) -> ConfigError:
-        return ConfigError(message, path=self.path, line=line)
+        # a message quotes the file's text: a tab in it is shown as \x09 like any other
+        # control character, so each message stays one plain line
+        return ConfigError(message.replace("\t", "\\x09"), path=self.path, line=line)
 
     def run(self) -> Building:
         path = self.path
