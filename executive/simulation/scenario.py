@@ -272,6 +272,9 @@ class _Reader:
             kind = "an integer" if integer else "a number"
             self.err(node, f"{what} must be {kind}")
             return None
+        except OverflowError:  # an integer of hundreds of digits: no float holds it
+            self.err(node, f"{what} is far too large")
+            return None
         if not math.isfinite(value) or (low is not None and value < low) or (
                 high is not None and value > high):
             lo = "-inf" if low is None else low
