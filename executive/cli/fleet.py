@@ -22,6 +22,19 @@ if TYPE_CHECKING:
     from executive.missions.library import MissionLibrary
 
 
+# The broker login options of `server` and `robot` (see executive.fleet.bus.BrokerAuth).
+MqttCredentialsOption = Annotated[Path | None, typer.Option(
+    "--mqtt-credentials", help="File with the broker username (line 1) and password "
+                               "(line 2); default: $ARIADNE_MQTT_USERNAME and "
+                               "$ARIADNE_MQTT_PASSWORD.")]
+MqttCaOption = Annotated[Path | None, typer.Option(
+    "--mqtt-ca", help="CA certificate that signed the broker's (mqtts://).")]
+MqttCertOption = Annotated[Path | None, typer.Option(
+    "--mqtt-cert", help="Client certificate, for a broker that asks for one.")]
+MqttKeyOption = Annotated[Path | None, typer.Option(
+    "--mqtt-key", help="The client certificate's private key.")]
+
+
 def _schedules(folder: Path | None) -> list:
     from executive.missions.schedules import is_schedule, load_schedule
 
@@ -65,16 +78,10 @@ def server(
     delivery_mission: Annotated[str, typer.Option(
         "--delivery-mission", help="The mission every pickup-and-delivery job runs.")
                                 ] = "deliver.yaml",
-    mqtt_credentials: Annotated[Path | None, typer.Option(
-        "--mqtt-credentials", help="File with the broker username (line 1) and password "
-                                   "(line 2); default: $ARIADNE_MQTT_USERNAME and "
-                                   "$ARIADNE_MQTT_PASSWORD.")] = None,
-    mqtt_ca: Annotated[Path | None, typer.Option(
-        "--mqtt-ca", help="CA certificate that signed the broker's (mqtts://).")] = None,
-    mqtt_cert: Annotated[Path | None, typer.Option(
-        "--mqtt-cert", help="Client certificate, for a broker that asks for one.")] = None,
-    mqtt_key: Annotated[Path | None, typer.Option(
-        "--mqtt-key", help="The client certificate's private key.")] = None,
+    mqtt_credentials: MqttCredentialsOption = None,
+    mqtt_ca: MqttCaOption = None,
+    mqtt_cert: MqttCertOption = None,
+    mqtt_key: MqttKeyOption = None,
     admit: Annotated[list[str] | None, typer.Option(
         "--admit", help="Send orders only to these robots, MANUFACTURER/SERIAL "
                         "(repeatable; more through POST /api/robots/M/S/admit); default: "
@@ -186,16 +193,10 @@ def robot(
     missions: Annotated[list[Path] | None, typer.Option(
         "--missions", help="A folder of your own missions (repeatable; searched before "
                            "the shipped missions/, which are always there).")] = None,
-    mqtt_credentials: Annotated[Path | None, typer.Option(
-        "--mqtt-credentials", help="File with the broker username (line 1) and password "
-                                   "(line 2); default: $ARIADNE_MQTT_USERNAME and "
-                                   "$ARIADNE_MQTT_PASSWORD.")] = None,
-    mqtt_ca: Annotated[Path | None, typer.Option(
-        "--mqtt-ca", help="CA certificate that signed the broker's (mqtts://).")] = None,
-    mqtt_cert: Annotated[Path | None, typer.Option(
-        "--mqtt-cert", help="Client certificate, for a broker that asks for one.")] = None,
-    mqtt_key: Annotated[Path | None, typer.Option(
-        "--mqtt-key", help="The client certificate's private key.")] = None,
+    mqtt_credentials: MqttCredentialsOption = None,
+    mqtt_ca: MqttCaOption = None,
+    mqtt_cert: MqttCertOption = None,
+    mqtt_key: MqttKeyOption = None,
 ) -> None:
     """Run the executive on a robot speaking VDA 5050 over MQTT (--sim or --scanner PORT)."""
     import signal

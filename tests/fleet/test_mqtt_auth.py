@@ -4,7 +4,6 @@ the command line or the log."""
 
 from __future__ import annotations
 
-import os
 import shutil
 import stat
 import threading
@@ -28,10 +27,10 @@ from executive.fleet.mosquitto import (
     SERVER_USER,
     MosquittoBroker,
     make_test_certificates,
-    mosquitto_binary,
     robot_user,
     write_fleet_logins,
 )
+from tests.fleet.processes import need_mosquitto
 
 pytestmark = pytest.mark.service
 
@@ -41,10 +40,7 @@ ROBOTS = [("ariadne", "r1"), ("ariadne", "r2"), ("acme", "r1")]
 @pytest.fixture(scope="module")
 def locked(tmp_path_factory: pytest.TempPathFactory) -> Any:
     """A broker that knows only the fleet's users (server, devices, three robots)."""
-    if mosquitto_binary() is None:
-        if os.environ.get("CI"):
-            pytest.fail("mosquitto is not installed (scripts/install-system-deps installs it)")
-        pytest.skip("mosquitto is not installed: run scripts/install-system-deps")
+    need_mosquitto()
     folder = tmp_path_factory.mktemp("locked")
     logins = write_fleet_logins(folder / "auth", ROBOTS)
     broker = MosquittoBroker(folder, logins=logins).start()
@@ -142,8 +138,7 @@ def test_broker_logins_writes_what_mosquitto_and_the_robots_need(tmp_path) -> No
     from executive.fleet.mosquitto import BrokerLogins
     from tests.conftest import run_ariadne
 
-    if mosquitto_binary() is None:
-        pytest.skip("mosquitto is not installed: run scripts/install-system-deps")
+    need_mosquitto()
     done = run_ariadne("broker-logins", str(tmp_path / "auth"), "--robot", "acme/x7")
     assert done.returncode == 0, done.stderr
     assert "acme-x7: --mqtt-credentials" in done.stdout
@@ -161,8 +156,7 @@ def test_broker_logins_writes_what_mosquitto_and_the_robots_need(tmp_path) -> No
 def test_tls_with_the_fleets_ca_and_a_login(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """``mqtts://`` verifies the broker against ``--mqtt-ca``; without the CA the
     certificate is refused, and the login still applies."""
-    if mosquitto_binary() is None:
-        pytest.skip("mosquitto is not installed: run scripts/install-system-deps")
+    need_mosquitto()
     if shutil.which("openssl") is None:
         pytest.skip("openssl is not installed")
     ca, cert, key = make_test_certificates(tmp_path / "certs")
