@@ -26,6 +26,7 @@ from __future__ import annotations
 import abc
 import json
 import os
+import ssl
 import threading
 import time
 import uuid
@@ -348,10 +349,15 @@ class MqttBus(MessageBus):
             self._client.username_pw_set(
                 auth.username, auth.password.reveal() if auth.password is not None else None)
         if url.startswith("mqtts:") or auth.ca_file is not None:
-            self._client.tls_set(
-                ca_certs=str(auth.ca_file) if auth.ca_file else None,
-                certfile=str(auth.cert_file) if auth.cert_file else None,
-                keyfile=str(auth.key_file) if auth.key_file else None)
+            try:
+                self._client.tls_set(
+                    ca_certs=str(auth.ca_file) if auth.ca_file else None,
+                    certfile=str(auth.cert_file) if auth.cert_file else None,
+                    keyfile=str(auth.key_file) if auth.key_file else None)
+            except (ssl.SSLError, OSError) as error:  # not PEM, a key that does not fit
+                files = ", ".join(str(f) for f in (auth.ca_file, auth.cert_file, auth.key_file)
+                                  if f is not None) or "the system's CAs"
+                raise UserError(f"{files}: cannot use for TLS ({error})") from None
         #: The broker's answer to the last refused connection (e.g. "Not authorized").
         self.refused: str | None = None
         self._client.reconnect_delay_set(min_delay=min_backoff_s, max_delay=max_backoff_s)

@@ -130,6 +130,10 @@ def test_the_login_comes_from_a_file_or_the_environment_never_the_url(tmp_path) 
         BrokerAuth.load(credentials=bad, environ={})
     with pytest.raises(UserError, match="no such CA file"):
         BrokerAuth.load(ca_file=tmp_path / "missing.pem", environ={})
+    junk = tmp_path / "junk.pem"
+    junk.write_text("not a certificate\n", encoding="utf-8")
+    with pytest.raises(UserError, match="junk.pem: cannot use for TLS"):
+        MqttBus("mqtts://127.0.0.1:8883", auth=BrokerAuth.load(ca_file=junk, environ={}))
 
 
 def test_broker_logins_writes_what_mosquitto_and_the_robots_need(tmp_path) -> None:  # type: ignore[no-untyped-def]
